@@ -1,0 +1,1 @@
+"""Code generation: trace the controller with casadi.SX, emit MISRA-style C."""

@@ -1,0 +1,40 @@
+"""`dynogen` command line: simulate, codegen, verify, pil.
+
+Each subcommand lives in `dynogen.commands.<name>` with `register(subparsers)`;
+a command returns its exit status. Configuration errors exit with status 2.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from . import __version__
+from .config import ConfigError
+
+COMMANDS = ("simulate",)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="dynogen",
+        description="Reference model, C code generator and back-to-back verification for the "
+                    "dynamometer speed controller (SNPI-RBF) of a DEP HIL test bench.")
+    parser.add_argument("--version", action="version", version=f"dynogen {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name in COMMANDS:
+        importlib.import_module(f"dynogen.commands.{name}").register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.run(args))
+    except ConfigError as exc:
+        print(f"dynogen: configuration error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("dynogen: interrupted", file=sys.stderr)
+        return 130

@@ -1,0 +1,1 @@
+"""Subcommands of the dynogen CLI, one module each."""

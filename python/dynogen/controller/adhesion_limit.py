@@ -1,0 +1,36 @@
+"""Maximum-adhesion limit of the dyno torque command, (30)-(32), and the output clamp.
+
+(30) F_x,max = mu * F_z is computed by the real-time model and arrives as the input
+`fx_max`. The load the DM may see is bounded by what the tyre can transmit plus the
+inertia the bench must emulate (32):
+    T_load = (J1 / G^2 + J2) * domega + F_x,max * R_w / G.
+The dyno torque (positive = motoring, so load = -torque) is kept inside
+    [-(J_e * domega + F_x,max * R_w / G),  -(J_e * domega - F_x,max * R_w / G)]
+intersected with the dyno's own limit [-T_max, T_max]. J_e is `j_emulated`: the
+paper's J1/G^2 + J2 less the dyno rotor inertia Jd, which the bench adds by itself
+(a refinement of (32), see README).
+"""
+from __future__ import annotations
+
+
+def torque_band(domega_ref, fx_max, p, ops):
+    """Return (lo, hi, inertia part, adhesion part, lo_adh, hi_adh) of the torque command."""
+    inertia_torque = p["j_emulated"] * domega_ref          # (32) inertia emulation part
+    adhesion_torque = fx_max * p["adhesion_lever"]         # (30),(32) F_x,max * R_w / G
+    hi_adh = adhesion_torque - inertia_torque
+    lo_adh = -adhesion_torque - inertia_torque
+    t_max = p["torque_max"]
+    hi = ops.fmin(hi_adh, t_max)
+    lo = ops.fmax(lo_adh, -t_max)
+    return lo, hi, inertia_torque, adhesion_torque, lo_adh, hi_adh
+
+
+def clamp(x, lo, hi, ops):
+    """min(max(x, lo), hi) with fixed operand order; hi wins if lo > hi."""
+    return ops.fmin(ops.fmax(x, lo), hi)
+
+
+def windup(u_unsat, e, lo, hi, ops):
+    """True when integrating e would drive an already saturated output further out."""
+    return ops.logic_or(ops.logic_and(u_unsat > hi, e > ops.const(0.0)),
+                        ops.logic_and(u_unsat < lo, e < ops.const(0.0)))

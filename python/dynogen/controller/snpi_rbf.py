@@ -1,0 +1,233 @@
+"""Single-neuron PI speed-tracking controller with RBF Jacobian identification (SNPI-RBF).
+
+Section IV-C of the paper, equations (23)-(29), with the maximum-adhesion limit
+(30)-(32) on the output. This module is the single source of the dynamometer
+controller: the reference runs it on floats, the code generator traces it with
+casadi.SX into C. It is plant-agnostic: `step` sees only its inputs.
+
+One control sample k:
+  1. inputs validated (`input_guard`): NaN/Inf/out-of-range -> zero torque, state held;
+  2. RBF identification of the bench, input X = [u(k-1), y(k-1), y(k-2)] (normalised),
+     target y(k) = measured dyno speed (normalised): hidden layer (25), output (26),
+     gradient updates with momentum (27), (28), Jacobian dy/du (29);
+  3. single-neuron tuning of Kp, Ki (24) unless |e| > lock_error (gains inherited),
+     then clamped to [kp_min, kp_max], [ki_min, ki_max];
+  4. PI output u = Kp e + Ki xc_i (23), (24), clamped to the dyno limit and to the
+     adhesion band (32); conditional integration (no integration into saturation).
+
+Deviations from the printed paper (README, "Model notes"):
+  * (28) Delta c_ji is printed without the factor h_j; the gradient of J_j with
+    respect to c_ji has it, so it is included here.
+  * (28) prints x_j for the input of c_ji; it is x_i (input i of node j).
+  * the RBF works on normalised signals (x1 = u / rbf_torque_scale, speeds /
+    rbf_speed_scale), for which Table III's initial B, C, W are given; (29) is scaled
+    back to rad/s per N*m.
+  * base widths are kept >= rbf_base_width_min so (25) and (29) never divide by zero.
+"""
+from __future__ import annotations
+
+import math
+
+from ..config import BenchConfig
+from .adhesion_limit import clamp, torque_band, windup
+from .input_guard import (STATUS_ADHESION_LIMITED, STATUS_DISABLED, STATUS_INPUT_FAULT,
+                          STATUS_SATURATED, STATUS_TUNING_LOCKED, guard_inputs, status_word)
+from .signals import Signal
+
+RPM = 2.0 * math.pi / 60.0   # rad/s per rpm
+
+INPUTS = (
+    Signal("omega_ref", unit="rad/s", doc="reference dyno speed: DM speed predicted by the DVRRT model for the next sample"),
+    Signal("domega_ref", unit="rad/s^2", doc="reference acceleration (inertia term of the adhesion limit (32))"),
+    Signal("omega_meas", unit="rad/s", doc="measured dyno speed"),
+    Signal("fx_max", unit="N", doc="adhesion-limited tyre force mu * Fz of the driven wheel (30)"),
+    Signal("enable", unit="1", doc="1: control; 0: zero torque, state held"),
+)
+
+OUTPUTS = (
+    Signal("torque_cmd", unit="N*m", doc="dyno torque command, positive = motoring (load on the DM = -torque_cmd)"),
+    Signal("kp", unit="N*m*s/rad", doc="proportional gain Kp(k) used this sample"),
+    Signal("ki", unit="N*m/rad", doc="integral gain Ki(k) used this sample"),
+    Signal("dydu", unit="rad/s/(N*m)", doc="RBF estimate of the bench Jacobian dy/du (29)"),
+    Signal("inertia_torque", unit="N*m", doc="inertia-emulation part of the adhesion limit (32)"),
+    Signal("adhesion_torque", unit="N*m", doc="resistance part of the adhesion limit F_x,max * R_w / G (32)"),
+    Signal("status", unit="1", doc="bit flags DYNOGEN_STATUS_*", ctype="uint32"),
+)
+
+
+def state_signals(m: int, n: int) -> tuple[Signal, ...]:
+    return (
+        Signal("kp", unit="N*m*s/rad", doc="Kp(k-1)"),
+        Signal("ki", unit="N*m/rad", doc="Ki(k-1)"),
+        Signal("xi", unit="rad", doc="integral of the speed error xc_i(k-1) (23)"),
+        Signal("u_prev", unit="N*m", doc="u(k-1), RBF input x1"),
+        Signal("y_prev", unit="rad/s", doc="y(k-1), RBF input x2"),
+        Signal("y_prev2", unit="rad/s", doc="y(k-2), RBF input x3"),
+        Signal("w", (m,), doc="RBF output weights w_j(k-1)"),
+        Signal("w_prev", (m,), doc="w_j(k-2), momentum term of (27)"),
+        Signal("b", (m,), doc="RBF base widths b_j(k-1)"),
+        Signal("b_prev", (m,), doc="b_j(k-2), momentum term of (28)"),
+        Signal("c", (m, n), doc="RBF centres c_ji(k-1), node j, input i"),
+        Signal("c_prev", (m, n), doc="c_ji(k-2), momentum term of (28)"),
+    )
+
+
+def param_signals(m: int, n: int) -> tuple[Signal, ...]:
+    return (
+        Signal("ts", unit="s", doc="sample time"),
+        Signal("kp_initial", unit="N*m*s/rad"), Signal("ki_initial", unit="N*m/rad"),
+        Signal("kp_min", unit="N*m*s/rad"), Signal("kp_max", unit="N*m*s/rad"),
+        Signal("ki_min", unit="N*m/rad"), Signal("ki_max", unit="N*m/rad"),
+        Signal("eta", doc="neuron learning rate (24)"),
+        Signal("eta_rbf", doc="RBF learning rate (27),(28)"),
+        Signal("alpha", doc="inherited (momentum) coefficient (27),(28)"),
+        Signal("lock_error", unit="rad/s", doc="tuning locked while |e| exceeds this"),
+        Signal("rbf_torque_scale", unit="N*m"), Signal("rbf_speed_scale", unit="rad/s"),
+        Signal("rbf_base_width_min"),
+        Signal("b_initial", (m,)), Signal("c_initial", (m, n)), Signal("w_initial", (m,)),
+        Signal("torque_max", unit="N*m", doc="dyno torque limit"),
+        Signal("j_emulated", unit="kg*m^2", doc="inertia of (32): J1/G^2 + J2 - Jd"),
+        Signal("adhesion_lever", unit="m", doc="R_w / G of (32)"),
+        Signal("omega_limit", unit="rad/s"), Signal("domega_limit", unit="rad/s^2"),
+        Signal("fx_max_limit", unit="N"),
+    )
+
+
+def params_from_config(cfg: BenchConfig) -> dict:
+    """Controller parameters (SI) from the bench configuration."""
+    ctl, dl, b = cfg.controller, cfg.driveline, cfg.bench
+    m, n = ctl.rbf_nodes, ctl.rbf_inputs
+    centres = tuple(tuple(ctl.rbf_centres[i][j] for i in range(n)) for j in range(m))
+    return {
+        "ts": ctl.sample_time,
+        "kp_initial": ctl.kp_initial, "ki_initial": ctl.ki_initial,
+        "kp_min": ctl.kp_min, "kp_max": ctl.kp_max, "ki_min": ctl.ki_min, "ki_max": ctl.ki_max,
+        "eta": ctl.eta, "eta_rbf": ctl.eta_rbf, "alpha": ctl.alpha,
+        "lock_error": ctl.lock_error * RPM,
+        "rbf_torque_scale": ctl.rbf_torque_scale, "rbf_speed_scale": ctl.rbf_speed_scale,
+        "rbf_base_width_min": ctl.rbf_base_width_min,
+        "b_initial": tuple(ctl.rbf_base_widths), "c_initial": centres,
+        "w_initial": tuple(ctl.rbf_weights),
+        "torque_max": ctl.torque_max,
+        "j_emulated": dl.part1_inertia / dl.gear_ratio ** 2 + dl.part2_inertia - b.dyno_inertia,
+        "adhesion_lever": cfg.vehicle.rolling_radius / dl.gear_ratio,
+        "omega_limit": ctl.omega_limit, "domega_limit": ctl.domega_limit,
+        "fx_max_limit": ctl.fx_max_limit,
+    }
+
+
+def params_in(p: dict, ops) -> dict:
+    """The parameter dict with every number converted by `ops.const` (e.g. to float32)."""
+    def conv(v):
+        return tuple(conv(x) for x in v) if isinstance(v, tuple) else ops.const(v)
+    return {k: conv(v) for k, v in p.items()}
+
+
+def initial_state(p: dict, ops) -> dict:
+    """State after init/reset: Table III's initial gains and network, zero history."""
+    zero = ops.const(0.0)
+    return {
+        "kp": p["kp_initial"], "ki": p["ki_initial"], "xi": zero,
+        "u_prev": zero, "y_prev": zero, "y_prev2": zero,
+        "w": p["w_initial"], "w_prev": p["w_initial"],
+        "b": p["b_initial"], "b_prev": p["b_initial"],
+        "c": p["c_initial"], "c_prev": p["c_initial"],
+    }
+
+
+def rbf_identify(s: dict, x: tuple, yout, p: dict, ops):
+    """One RBF identification step: (25)-(29). Returns (w, b, c, dydu normalised)."""
+    m = len(s["w"])
+    eta_rbf, alpha = p["eta_rbf"], p["alpha"]
+    d2, h, b2 = [], [], []
+    dx = [tuple(x[i] - s["c"][j][i] for i in range(len(x))) for j in range(m)]
+    for j in range(m):
+        dist = dx[j][0] * dx[j][0]
+        for i in range(1, len(x)):
+            dist = dist + dx[j][i] * dx[j][i]                            # ||X - C_j||^2
+        bj2 = s["b"][j] * s["b"][j]
+        d2.append(dist)
+        b2.append(bj2)
+        h.append(ops.exp(-(dist / (ops.const(2.0) * bj2))))             # (25)
+    ym = s["w"][0] * h[0]
+    for j in range(1, m):
+        ym = ym + s["w"][j] * h[j]                                       # (26)
+    err = yout - ym
+    w_new, b_new, c_new = [], [], []
+    for j in range(m):
+        wj, bj, cj = s["w"][j], s["b"][j], s["c"][j]
+        w_new.append(wj + eta_rbf * err * h[j] + alpha * (wj - s["w_prev"][j]))        # (27)
+        g = err * wj * h[j] / b2[j]
+        db = g * d2[j] / bj                                                             # (28)
+        b_next = bj + eta_rbf * db + alpha * (bj - s["b_prev"][j])
+        b_new.append(ops.fmax(b_next, p["rbf_base_width_min"]))
+        row = []
+        for i in range(len(x)):
+            dc = g * dx[j][i]                                                           # (28) with h_j
+            row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i]))
+        c_new.append(tuple(row))
+    dydu = w_new[0] * h[0] * (c_new[0][0] - x[0]) / (b_new[0] * b_new[0])
+    for j in range(1, m):
+        dydu = dydu + w_new[j] * h[j] * (c_new[j][0] - x[0]) / (b_new[j] * b_new[j])   # (29)
+    return tuple(w_new), tuple(b_new), tuple(c_new), dydu
+
+
+def step(state: dict, inputs: dict, p: dict, ops) -> tuple[dict, dict]:
+    """One control sample: (state(k-1), inputs(k)) -> (state(k), outputs(k))."""
+    s = state
+    valid, enabled, u_in = guard_inputs(inputs, p, ops)
+    run = ops.logic_and(valid, enabled)
+
+    y = u_in["omega_meas"]
+    e = u_in["omega_ref"] - y                                            # e(k)
+    # RBF identification of the bench (25)-(29)
+    x = (s["u_prev"] / p["rbf_torque_scale"], s["y_prev"] / p["rbf_speed_scale"],
+         s["y_prev2"] / p["rbf_speed_scale"])
+    w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops)
+    dydu = dydu_n * (p["rbf_speed_scale"] / p["rbf_torque_scale"])
+    # single-neuron tuning (24), locked beyond lock_error
+    xi_next = s["xi"] + p["ts"] * e                                      # (23) xc_i(k)
+    locked = ops.logic_or(e > p["lock_error"], e < -p["lock_error"])
+    kp_tuned = clamp(s["kp"] + p["eta"] * e * dydu * e, p["kp_min"], p["kp_max"], ops)
+    ki_tuned = clamp(s["ki"] + p["eta"] * e * dydu * xi_next, p["ki_min"], p["ki_max"], ops)
+    kp = ops.where(locked, s["kp"], kp_tuned)
+    ki = ops.where(locked, s["ki"], ki_tuned)
+    # PI output (24) inside the dyno and adhesion limits (32), conditional integration
+    lo, hi, inertia_torque, adhesion_torque, lo_adh, hi_adh = torque_band(
+        u_in["domega_ref"], u_in["fx_max"], p, ops)
+    xi = ops.where(windup(kp * e + ki * xi_next, e, lo, hi, ops), s["xi"], xi_next)
+    u_pi = kp * e + ki * xi
+    u = clamp(u_pi, lo, hi, ops)
+
+    saturated = ops.logic_or(u_pi > hi, u_pi < lo)
+    adhesion_limited = ops.logic_or(ops.logic_and(u_pi > hi_adh, hi_adh < p["torque_max"]),
+                                    ops.logic_and(u_pi < lo_adh, lo_adh > -p["torque_max"]))
+    status = status_word((
+        (ops.logic_and(run, locked), STATUS_TUNING_LOCKED),
+        (ops.logic_and(run, saturated), STATUS_SATURATED),
+        (ops.logic_and(run, adhesion_limited), STATUS_ADHESION_LIMITED),
+        (ops.logic_not(valid), STATUS_INPUT_FAULT),
+        (ops.logic_and(valid, ops.logic_not(enabled)), STATUS_DISABLED),
+    ), ops)
+
+    def hold(new, old):
+        if isinstance(new, tuple):
+            return tuple(hold(a, b_) for a, b_ in zip(new, old))
+        return ops.where(run, new, old)
+
+    new_state = {
+        "kp": hold(kp, s["kp"]), "ki": hold(ki, s["ki"]), "xi": hold(xi, s["xi"]),
+        "u_prev": hold(u, s["u_prev"]), "y_prev": hold(y, s["y_prev"]),
+        "y_prev2": hold(s["y_prev"], s["y_prev2"]),
+        "w": hold(w, s["w"]), "w_prev": hold(s["w"], s["w_prev"]),
+        "b": hold(b, s["b"]), "b_prev": hold(s["b"], s["b_prev"]),
+        "c": hold(c, s["c"]), "c_prev": hold(s["c"], s["c_prev"]),
+    }
+    outputs = {
+        "torque_cmd": ops.where(run, u, ops.const(0.0)),
+        "kp": new_state["kp"], "ki": new_state["ki"],
+        "dydu": ops.where(run, dydu, ops.const(0.0)),
+        "inertia_torque": inertia_torque, "adhesion_torque": adhesion_torque,
+        "status": status,
+    }
+    return new_state, outputs
