@@ -35,6 +35,9 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"dynogen: configuration error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:
+        print(f"dynogen: {exc}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("dynogen: interrupted", file=sys.stderr)
         return 130

@@ -145,6 +145,9 @@ class Scenarios:
     cycle_lane_change_start: float = spec("s", 0.0)
     cycle_lane_change_end: float = spec("s", 0.0)
     cycle_lane_offset: float = spec("m", 0.0, 10.0)
+    cycle_phase: float = spec("s", 0.0, 195.0)
+    cycle_lane_changes: int = spec("1", 1, 20, kind="int")
+    cycle_lane_change_share: float = spec("1", 0.0, 1.0, lo_open=True)
 
 
 @dataclass(frozen=True)
