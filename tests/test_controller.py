@@ -152,10 +152,11 @@ def test_controls_a_rigid_inertia_through_the_plant_agnostic_runner():
     run = ControllerRunner("snpi-rbf", CFG)
     j, omega, dt = 0.084, 0.0, CFG.controller.sample_time
     errors = []
-    for k in range(3000):
+    for k in range(int(round(3.0 / dt))):
         ref = 100.0 * min(1.0, k * dt / 0.5)
         out = run.step(ref, 0.0, omega, 3000.0)
         omega += dt * (out["torque_cmd"] - 5.0) / j
         errors.append(ref - omega)
-    assert abs(np.mean(errors[-500:])) < 0.05
-    assert np.max(np.abs(errors[-500:])) < 0.2
+    last = errors[-int(round(0.5 / dt)):]
+    assert abs(np.mean(last)) < 0.02
+    assert np.max(np.abs(last)) < 0.1

@@ -9,6 +9,7 @@ same function runs
 Arithmetic (+ - * /) and comparisons use Python's operators directly. What differs
 between number systems goes through the namespace:
 - `where(c, a, b)`: a real select `c ? a : b` (never a blend that turns -0.0 into +0.0);
+  `where_tree(c, a, b)` the same over a whole state (element by element when traced);
 - `fmin`/`fmax`: explicit selects with a fixed operand order (the second operand on a
   tie or NaN, as glibc's fmin does on a +-0 tie), never the library functions;
 - `floor` and `pow2i` (2**k for an integer-valued k): exact functions, backed in C by
@@ -37,6 +38,11 @@ class FloatOps:
 
     @staticmethod
     def where(cond, a, b):
+        return a if cond else b
+
+    @staticmethod
+    def where_tree(cond, a, b):
+        """`where` over matching nested tuples/dicts; a float cond selects the whole tree."""
         return a if cond else b
 
     @staticmethod

@@ -210,19 +210,10 @@ def step(state: dict, inputs: dict, p: dict, ops) -> tuple[dict, dict]:
         (ops.logic_and(valid, ops.logic_not(enabled)), STATUS_DISABLED),
     ), ops)
 
-    def hold(new, old):
-        if isinstance(new, tuple):
-            return tuple(hold(a, b_) for a, b_ in zip(new, old))
-        return ops.where(run, new, old)
-
-    new_state = {
-        "kp": hold(kp, s["kp"]), "ki": hold(ki, s["ki"]), "xi": hold(xi, s["xi"]),
-        "u_prev": hold(u, s["u_prev"]), "y_prev": hold(y, s["y_prev"]),
-        "y_prev2": hold(s["y_prev"], s["y_prev2"]),
-        "w": hold(w, s["w"]), "w_prev": hold(s["w"], s["w_prev"]),
-        "b": hold(b, s["b"]), "b_prev": hold(s["b"], s["b_prev"]),
-        "c": hold(c, s["c"]), "c_prev": hold(s["c"], s["c_prev"]),
-    }
+    new_state = ops.where_tree(run, {
+        "kp": kp, "ki": ki, "xi": xi, "u_prev": u, "y_prev": y, "y_prev2": s["y_prev"],
+        "w": w, "w_prev": s["w"], "b": b, "b_prev": s["b"], "c": c, "c_prev": s["c"],
+    }, s)
     outputs = {
         "torque_cmd": ops.where(run, u, ops.const(0.0)),
         "kp": new_state["kp"], "ki": new_state["ki"],
