@@ -34,7 +34,7 @@ demo: setup
 	$(PY) -m dynogen simulate --scenario dlc --controller snpi-rbf --out $(OUT)/demo/dlc
 
 test: setup
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n 2 --dist loadfile
 
 bench: setup
 	$(PY) benchmarks/run.py

@@ -20,7 +20,7 @@ def _edit(pattern: str, replacement: str) -> str:
 def test_default_config_holds_the_paper_tables():
     cfg = load_config()
     assert cfg.vehicle.mass == 2100.0 and cfg.vehicle.yaw_inertia == 2549.0
-    assert cfg.bench.shaft_stiffness == 14550.0 and cfg.bench.shaft_damping == 0.005
+    assert cfg.bench.shaft_stiffness == 14550.0 and cfg.bench.shaft_damping_ratio == 0.005
     assert cfg.controller.kp_initial == 5.0 and cfg.controller.ki_initial == 20.0
     assert cfg.controller.ki_max == math.inf
     assert cfg.controller.rbf_centres[2][5] == -6.1845

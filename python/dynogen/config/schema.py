@@ -68,7 +68,7 @@ class Driveline:
 class Bench:
     dm_inertia: float = spec("kg*m^2", 0.0, lo_open=True)
     dyno_inertia: float = spec("kg*m^2", 0.0, lo_open=True)
-    shaft_damping: float = spec("N*m*s/rad", 0.0)
+    shaft_damping_ratio: float = spec("1", 0.0, 10.0)
     shaft_stiffness: float = spec("N*m/rad", 0.0, lo_open=True)
     dyno_torque_max: float = spec("N*m", 0.0, lo_open=True)
     dyno_speed_max: float = spec("rad/s", 0.0, lo_open=True)
@@ -142,6 +142,9 @@ class Scenarios:
     split_mu_speed: float = spec("km/h", 0.0, 200.0, lo_open=True)
     split_mu_duration: float = spec("s", 0.0, 600.0, lo_open=True)
     split_mu_turn_start: float = spec("m", 0.0)
+    split_mu_acceleration: float = spec("m/s^2", 0.0, 5.0)
+    split_mu_acceleration_start: float = spec("s", 0.0)
+    split_mu_acceleration_duration: float = spec("s", 0.0, 60.0)
     cycle_lane_change_start: float = spec("s", 0.0)
     cycle_lane_change_end: float = spec("s", 0.0)
     cycle_lane_offset: float = spec("m", 0.0, 10.0)

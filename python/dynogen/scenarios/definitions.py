@@ -1,8 +1,9 @@
 """The paper's three test conditions (Section V-B), built from the bench configuration.
 
 - `dlc`: ISO 3888-1 double lane change at a constant 20 km/h on mu = 0.4 (Fig. 9).
-- `split-mu`: a lane change at 20 km/h on a bisectional road whose left side drops
-  from mu = 0.4 to 0.03 for x in 40-80 m; the VCU's anti-slip is active (Fig. 10).
+- `split-mu`: a lane change from 20 km/h on a bisectional road whose left side drops
+  from mu = 0.4 to 0.03 for x in 40-80 m, accelerating over the strip so that the
+  left driven wheel slides; the VCU's anti-slip is active (Fig. 10).
 - `drive-cycle`: one ECE-15 urban cycle with lane changes from 28 to 55 s (Fig. 11).
   ECE-15 idles from 28 s to 49 s of its own time, so the scenario starts the
   (periodic) cycle at its second `cycle_phase` = 33: scenario 28-55 s is then the 32 km/h cruise of
@@ -91,8 +92,10 @@ def build_scenario(name: str, cfg: BenchConfig) -> Scenario:
         turn_end = sc.split_mu_turn_start + (sc.split_mu_end - sc.split_mu_start)
         path = lane_change_path([(sc.split_mu_turn_start, turn_end, sc.cycle_lane_offset)])
         strip = (sc.split_mu_start, sc.split_mu_end, "l", sc.split_mu_low)
-        return Scenario(name, sc.split_mu_duration, SpeedProfile((0.0, 1.0), (v, v)), path,
-                        AdhesionMap(mu, (strip,)), v)
+        t0, t1 = sc.split_mu_acceleration_start, sc.split_mu_acceleration_start + sc.split_mu_acceleration_duration
+        v1 = v + sc.split_mu_acceleration * sc.split_mu_acceleration_duration
+        speed = SpeedProfile((0.0, t0, t1, t1 + 1.0), (v, v, v1, v1))
+        return Scenario(name, sc.split_mu_duration, speed, path, AdhesionMap(mu, (strip,)), v)
     if name == "drive-cycle":
         base = ece15_profile()
         speed = SpeedProfile(base.times, base.speeds, phase=sc.cycle_phase, periodic=True)

@@ -1,0 +1,98 @@
+"""Preview driver model: speed control (6)-(8) and preview steering (9)-(11).
+
+Longitudinal:
+  * (6) feed-forward T_r: the resistance torque at the DMs, F_r R_w / (eta G) with F_r
+    of (18) at the vehicle speed and the reference acceleration. The printed (6)
+    divides F_r by R eta G, which is a force per metre, not a torque; the torque of
+    (19) is used (and R_w for R, see params). Its aerodynamic term C_D A v^2 / 21.15
+    takes v in km/h (converted to SI in params).
+  * (7) read as the ideal PID K_p (e + sat(1/T_i integral e dt) + T_d de/dt): the
+    integral torque K_p / T_i integral e dt is held inside +-driver.integral_limit
+    (the sat() of (7)). In addition the integral is frozen while the pedal (8) is
+    saturated in the direction of the error (conditional integration): the sat()
+    alone still lets the integral fill up to its limit during a long saturated
+    acceleration and overshoot afterwards (about 25 % on a 5 m/s speed step), the
+    over-reaction the paper introduces sat() against.
+  * (8) pedal = (T_error + T_r) / T_max clipped to [-1, 1], T_max = 2 dm_torque_max
+    (the total DM capacity; the paper's speed-dependent capacity is not modelled).
+    With electric braking only (the paper ignores friction brakes) a negative pedal
+    is faded out linearly below tyre.slip_speed_floor, so a vehicle at rest is never
+    driven backwards.
+Lateral:
+  * preview point at distance v_x T ahead along the current heading (the vehicle's
+    predicted position without lateral motion); Delta y = distance from it to the
+    path along the vehicle's lateral axis (path taken as straight with its local
+    heading near the preview point), i.e. the offset in the vehicle frame;
+  * (9) a_y* = 2 / T^2 (Delta y - v_y T); (10) G_ay = V_x^2 / (l + k V_x^2);
+    (11) delta_steering = a_y* / G_ay i_steering; the front wheel angle is
+    delta_steering / i_steering, clipped to +-driver.steering_angle_max.
+  * v_x -> 0: (10) and the preview distance use max(v_x, tyre.slip_speed_floor).
+"""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+from .params import PlantParams
+from .theoretical_load import resistance_torque
+
+_MIN_PROJECTION = 0.1   # cos of the vehicle-to-path heading difference used in Delta y, floor
+
+
+class DriverState(NamedTuple):
+    integral: float     # integral torque of (7), inside +-integral_limit, N m
+    error_prev: float   # speed error of the previous step, m/s (derivative term)
+
+
+def initial_driver_state(error: float = 0.0) -> DriverState:
+    """Zero integral; `error` is the speed error assumed for the previous step."""
+    return DriverState(0.0, error)
+
+
+def yaw_rate_gain(vx: float, p: PlantParams) -> float:
+    """Steady-state yaw rate per front wheel angle of the weakly understeering vehicle
+    the driver assumes, V_x / (l + k V_x^2), 1/s: (10) is G_ay = V_x * this."""
+    return vx / (p.l + p.k_us * vx * vx)
+
+
+def _clip(x: float, lim: float) -> float:
+    return lim if x > lim else (-lim if x < -lim else x)
+
+
+def driver_step(dstate: DriverState, vstate, v_ref: float, dv_ref: float, path,
+                p: PlantParams, dt: float):
+    """One driver sample. Returns (DriverState, pedal in [-1, 1], front wheel angle rad).
+
+    vstate: VehicleState; v_ref, dv_ref: reference speed (m/s) and its derivative
+    (m/s^2); path: road.Path.
+    """
+    vx = vstate.vx
+    # --- longitudinal
+    e = v_ref - vx
+    t_pd = p.speed_kp * (e + p.speed_td * (e - dstate.error_prev) / dt)                     # (7) P, D
+    t_r = resistance_torque(vx, dv_ref, p)                                                  # (6)
+    t_max = 2.0 * p.dm_torque_max
+    integral = _clip(dstate.integral + p.speed_kp / p.speed_ti * e * dt, p.integral_limit)  # sat (7)
+    raw = (t_pd + integral + t_r) / t_max                                                   # (8)
+    if (raw > 1.0 and e > 0.0) or (raw < -1.0 and e < 0.0):
+        integral = dstate.integral                          # no integration into saturation
+        raw = (t_pd + integral + t_r) / t_max
+    pedal = _clip(raw, 1.0)                                                                 # (8)
+    if pedal < 0.0 and vx < p.slip_speed_floor:
+        pedal *= max(vx, 0.0) / p.slip_speed_floor          # no electric braking at rest
+    # --- steering
+    v = vx if vx > p.slip_speed_floor else p.slip_speed_floor
+    t_pre = p.preview_time
+    c, s = math.cos(vstate.psi), math.sin(vstate.psi)
+    xp = vstate.x + v * t_pre * c                           # preview point
+    yp = vstate.y + v * t_pre * s
+    th = path.heading(xp)
+    proj = math.cos(vstate.psi - th)
+    if proj < _MIN_PROJECTION:
+        proj = _MIN_PROJECTION
+    dy = (path.lateral(xp) - yp) * math.cos(th) / proj      # offset in the vehicle frame
+    ay_star = 2.0 / (t_pre * t_pre) * (dy - vstate.vy * t_pre)   # (9)
+    g_ay = v * yaw_rate_gain(v, p)                          # (10)
+    delta_steering = ay_star / g_ay * p.steering_ratio      # (11)
+    delta = _clip(delta_steering / p.steering_ratio, p.steering_angle_max)
+    return DriverState(integral, e), pedal, delta
