@@ -46,8 +46,8 @@ def test_every_entry_states_a_source_or_an_assumption():
     (r"^mass = .*$", "", r"vehicle\.mass is missing"),
     (r"^rbf_weights = \{ value = \[-0.5646, ", "rbf_weights = { value = [", r"rbf_weights has 5 entries, expected rbf_nodes = 6"),
     (r"^kp_initial = \{ value = 5.0", "kp_initial = { value = 60.0", r"kp_initial = 60\.0 must lie in \[kp_min, kp_max\]"),
-    (r"^sample_time = \{ value = 0.001", "sample_time = { value = 0.00105", r"whole multiple of bench\.plant_step"),
-    (r"^encoder_counts_per_rev = \{ value = 16384", "encoder_counts_per_rev = { value = 1.5", r"expected an integer"),
+    (r"^sample_time = \{ value = 0.0005", "sample_time = { value = 0.00055", r"whole multiple of bench\.plant_step"),
+    (r"^encoder_counts_per_rev = \{ value = 131072", "encoder_counts_per_rev = { value = 1.5", r"expected an integer"),
     (r'^eta = \{ value = 0.8, unit = "1", source = "Table III \(neuron learning rate\)" \}', 'eta = { value = 0.8, unit = "1" }', r"exactly one of 'source'"),
 ])
 def test_bad_values_are_refused_naming_key_value_and_expectation(pattern, replacement, message):
