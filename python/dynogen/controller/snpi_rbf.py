@@ -23,6 +23,11 @@ Deviations from the printed paper (README, "Model notes"):
     rbf_speed_scale), for which Table III's initial B, C, W are given; (29) is scaled
     back to rad/s per N*m.
   * base widths are kept >= rbf_base_width_min so (25) and (29) never divide by zero.
+  * the tuning (24) uses max(dy/du, 0): the Jacobian of a torque-driven inertia is
+    positive, and a negative estimate carries no information on the direction of the
+    gains: it comes from the DM torque, which the network does not see and which moves
+    y and u together (measured: with the raw estimate Kp collapses to 0 in the drive
+    cycle and the speed error reaches 10 %).
 """
 from __future__ import annotations
 
@@ -188,8 +193,9 @@ def step(state: dict, inputs: dict, p: dict, ops) -> tuple[dict, dict]:
     # single-neuron tuning (24), locked beyond lock_error
     xi_next = s["xi"] + p["ts"] * e                                      # (23) xc_i(k)
     locked = ops.logic_or(e > p["lock_error"], e < -p["lock_error"])
-    kp_tuned = clamp(s["kp"] + p["eta"] * e * dydu * e, p["kp_min"], p["kp_max"], ops)
-    ki_tuned = clamp(s["ki"] + p["eta"] * e * dydu * xi_next, p["ki_min"], p["ki_max"], ops)
+    gain = ops.fmax(dydu, ops.const(0.0))          # a torque-to-speed Jacobian is >= 0
+    kp_tuned = clamp(s["kp"] + p["eta"] * e * gain * e, p["kp_min"], p["kp_max"], ops)
+    ki_tuned = clamp(s["ki"] + p["eta"] * e * gain * xi_next, p["ki_min"], p["ki_max"], ops)
     kp = ops.where(locked, s["kp"], kp_tuned)
     ki = ops.where(locked, s["ki"], ki_tuned)
     # PI output (24) inside the dyno and adhesion limits (32), conditional integration
