@@ -46,16 +46,17 @@ def test_tuning_locks_beyond_ten_rpm_and_runs_inside():
 
 @settings(max_examples=40, deadline=None)
 @given(st.lists(st.tuples(st.floats(-300.0, 1100.0), st.floats(-20.0, 20.0),
-                          st.floats(-2000.0, 2000.0), st.floats(0.0, 5000.0)),
+                          st.floats(-20000.0, 20000.0), st.floats(0.0, 5000.0)),
                 min_size=5, max_size=60))
 def test_gains_stay_within_bounds(seq):
     s = snpi_rbf.initial_state(P, F)
     for omega, err, domega, fx in seq:
         s, out = snpi_rbf.step(s, _inputs(omega + err, omega, domega, fx), P, F)
-        assert P["kp_min"] <= out["kp"] <= P["kp_max"]
+        assert CFG.controller.kp_min <= out["kp"] <= P["kp_max"]
         assert P["ki_min"] <= out["ki"] <= P["ki_max"]
         assert all(b >= P["rbf_base_width_min"] for b in s["b"])
         assert math.isfinite(out["torque_cmd"])
+        assert abs(out["torque_cmd"]) <= P["torque_max"]
         lo = max(-P["torque_max"], -P["j_emulated"] * domega - fx * P["adhesion_lever"])
         hi = min(P["torque_max"], -P["j_emulated"] * domega + fx * P["adhesion_lever"])
         if lo <= hi:
@@ -160,3 +161,11 @@ def test_controls_a_rigid_inertia_through_the_plant_agnostic_runner():
     last = errors[-int(round(0.5 / dt)):]
     assert abs(np.mean(last)) < 0.02
     assert np.max(np.abs(last)) < 0.1
+
+
+def test_command_stays_inside_the_dyno_limit_when_the_adhesion_band_lies_outside_it():
+    s = _warm_state()
+    for domega, fx in ((20000.0, 2000.0), (-20000.0, 2000.0), (20000.0, 0.0)):
+        for omega_ref in (40.0, 60.0):
+            _, out = snpi_rbf.step(s, _inputs(omega_ref, 50.0, domega, fx), P, F)
+            assert abs(out["torque_cmd"]) <= P["torque_max"], (domega, fx, out["torque_cmd"])

@@ -6,7 +6,8 @@ inertia the bench must emulate (32):
     T_load = (J1 / G^2 + J2) * domega + F_x,max * R_w / G.
 The dyno torque (positive = motoring, so load = -torque) is kept inside
     [-(J_e * domega + F_x,max * R_w / G),  -(J_e * domega - F_x,max * R_w / G)]
-intersected with the dyno's own limit [-T_max, T_max]. J_e is `j_emulated`: the
+intersected with the dyno's own limit [-T_max, T_max] (both ends are clamped into it, so
+the band is never empty and the command never exceeds the dyno limit). J_e is `j_emulated`: the
 paper's J1/G^2 + J2 less the dyno rotor inertia Jd, which the bench adds by itself
 (a refinement of (32), see README).
 """
@@ -20,8 +21,8 @@ def torque_band(domega_ref, fx_max, p, ops):
     hi_adh = adhesion_torque - inertia_torque
     lo_adh = -adhesion_torque - inertia_torque
     t_max = p["torque_max"]
-    hi = ops.fmin(hi_adh, t_max)
-    lo = ops.fmax(lo_adh, -t_max)
+    hi = clamp(hi_adh, -t_max, t_max, ops)   # both ends inside the dyno limit, so the band
+    lo = clamp(lo_adh, -t_max, t_max, ops)   # is never empty: lo_adh <= hi_adh as fx_max >= 0
     return lo, hi, inertia_torque, adhesion_torque, lo_adh, hi_adh
 
 

@@ -11,7 +11,7 @@ One control sample k:
      target y(k) = measured dyno speed (normalised): hidden layer (25), output (26),
      gradient updates with momentum (27), (28), Jacobian dy/du (29);
   3. single-neuron tuning of Kp, Ki (24) unless |e| > lock_error (gains inherited),
-     then clamped to [kp_min, kp_max], [ki_min, ki_max];
+     then clamped to kp <= kp_max, ki in [ki_min, ki_max];
   4. PI output u = Kp e + Ki xc_i (23), (24), clamped to the dyno limit and to the
      adhesion band (32); conditional integration (no integration into saturation).
 
@@ -27,7 +27,9 @@ Deviations from the printed paper (README, "Model notes"):
     positive, and a negative estimate carries no information on the direction of the
     gains: it comes from the DM torque, which the network does not see and which moves
     y and u together (measured: with the raw estimate Kp collapses to 0 in the drive
-    cycle and the speed error reaches 10 %).
+    cycle and the speed error reaches 10 %). Delta Kp = eta e^2 max(dy/du, 0) >= 0, so Kp
+    never falls below its initial value (>= kp_min, checked by the config loader) and
+    only the upper clamp kp_max is applied.
 """
 from __future__ import annotations
 
@@ -81,7 +83,7 @@ def param_signals(m: int, n: int) -> tuple[Signal, ...]:
     return (
         Signal("ts", unit="s", doc="sample time"),
         Signal("kp_initial", unit="N*m*s/rad"), Signal("ki_initial", unit="N*m/rad"),
-        Signal("kp_min", unit="N*m*s/rad"), Signal("kp_max", unit="N*m*s/rad"),
+        Signal("kp_max", unit="N*m*s/rad"),
         Signal("ki_min", unit="N*m/rad"), Signal("ki_max", unit="N*m/rad"),
         Signal("eta", doc="neuron learning rate (24)"),
         Signal("eta_rbf", doc="RBF learning rate (27),(28)"),
@@ -106,7 +108,7 @@ def params_from_config(cfg: BenchConfig) -> dict:
     return {
         "ts": ctl.sample_time,
         "kp_initial": ctl.kp_initial, "ki_initial": ctl.ki_initial,
-        "kp_min": ctl.kp_min, "kp_max": ctl.kp_max, "ki_min": ctl.ki_min, "ki_max": ctl.ki_max,
+        "kp_max": ctl.kp_max, "ki_min": ctl.ki_min, "ki_max": ctl.ki_max,
         "eta": ctl.eta, "eta_rbf": ctl.eta_rbf, "alpha": ctl.alpha,
         "lock_error": ctl.lock_error * RPM,
         "rbf_torque_scale": ctl.rbf_torque_scale, "rbf_speed_scale": ctl.rbf_speed_scale,
@@ -194,7 +196,7 @@ def step(state: dict, inputs: dict, p: dict, ops) -> tuple[dict, dict]:
     xi_next = s["xi"] + p["ts"] * e                                      # (23) xc_i(k)
     locked = ops.logic_or(e > p["lock_error"], e < -p["lock_error"])
     gain = ops.fmax(dydu, ops.const(0.0))          # a torque-to-speed Jacobian is >= 0
-    kp_tuned = clamp(s["kp"] + p["eta"] * e * gain * e, p["kp_min"], p["kp_max"], ops)
+    kp_tuned = ops.fmin(s["kp"] + p["eta"] * e * gain * e, p["kp_max"])   # Delta Kp >= 0
     ki_tuned = clamp(s["ki"] + p["eta"] * e * gain * xi_next, p["ki_min"], p["ki_max"], ops)
     kp = ops.where(locked, s["kp"], kp_tuned)
     ki = ops.where(locked, s["ki"], ki_tuned)
