@@ -429,12 +429,10 @@ def _bracket(y: float, e: float, precision: str) -> tuple[float, float]:
 
 @dataclass(frozen=True)
 class _Bench:
-    """A rigid one-mass model of the bench used to make closed-loop-like sequences."""
+    """The bench model of `dynogen.plant.bench`, used to make closed-loop-like sequences."""
+    plant: object             # dynogen.plant.params.PlantParams
     ts: float
     inertia: float            # DM + dyno rotor, kg*m^2
-    damping: float            # N*m*s/rad
-    torque_lag: float         # dyno torque loop time constant, s
-    counts_per_rev: float     # encoder
     substeps: int
     gear: float
     radius: float
@@ -445,11 +443,9 @@ def _bench_of(cfg) -> _Bench:
     from ..plant.params import plant_params
     ts = cfg.controller.sample_time
     return _Bench(
+        plant=plant_params(cfg),
         ts=ts,
         inertia=cfg.bench.dm_inertia + cfg.bench.dyno_inertia,
-        damping=plant_params(cfg).shaft_d,
-        torque_lag=cfg.bench.dyno_torque_time_constant,
-        counts_per_rev=float(cfg.bench.encoder_counts_per_rev),
         substeps=max(1, int(round(ts / cfg.bench.plant_step))),
         gear=cfg.driveline.gear_ratio,
         radius=cfg.vehicle.rolling_radius,
@@ -464,41 +460,32 @@ def _closed_loop(bench: _Bench, params: dict, omega_ref: np.ndarray, domega_ref:
     controller inputs seen each sample, (N, 5) in INPUT_NAMES order.
 
     The drive motor supplies inertia * domega_ref + load (the load the dyno must
-    take); the dyno torque follows the command through a first-order lag; the
-    speed is measured from encoder counts per sample (quantised).
+    take); the bench (shaft, dyno torque lag, encoder) is `dynogen.plant.bench`.
     """
     from ..controller.snpi_rbf import initial_state, params_in, step
     from ..ops import FLOAT64
+    from ..plant import bench as bench_model
 
     ops = FLOAT64
+    pp = bench.plant
     p = params_in(params, ops)
     state = initial_state(p, ops)
     n = omega_ref.size
     rows = np.zeros((n, 5))
-    omega = omega0
-    theta = 0.0
-    torque_dyno = 0.0
-    torque_cmd = 0.0
-    rad_per_count = 2.0 * math.pi / bench.counts_per_rev
-    counts_prev = math.floor(theta / rad_per_count)
+    b = bench_model.initial_bench_state(omega0)
+    counts_prev = bench_model.encoder_count(b.theta_d, pp)
     omega_meas = omega0
-    h = bench.ts / bench.substeps
-    lag = h / (bench.torque_lag + h)
     for k in range(n):
         inputs = {"omega_ref": float(omega_ref[k]), "domega_ref": float(domega_ref[k]),
                   "omega_meas": omega_meas, "fx_max": float(fx_max[k]),
                   "enable": float(enable[k])}
         rows[k] = [inputs[name] for name in INPUT_NAMES]
         state, out = step(state, inputs, p, ops)
-        torque_cmd = out["torque_cmd"]
         torque_dm = bench.inertia * float(domega_ref[k]) + float(load[k])
         for _ in range(bench.substeps):
-            torque_dyno += lag * (torque_cmd - torque_dyno)
-            accel = (torque_dm + torque_dyno - bench.damping * omega) / bench.inertia
-            omega += h * accel
-            theta += h * omega
-        counts = math.floor(theta / rad_per_count)
-        omega_meas = (counts - counts_prev) * rad_per_count / bench.ts
+            b = bench_model.bench_step(b, torque_dm, out["torque_cmd"], pp)
+        counts = bench_model.encoder_count(b.theta_d, pp)
+        omega_meas = bench_model.measured_speed(counts, counts_prev, pp)
         counts_prev = counts
     return rows
 
@@ -610,14 +597,15 @@ def _boundary_sequences(params: dict, scale: float) -> list[tuple[str, np.ndarra
         seq(f"lock threshold ({precision})", points, settle=(0.0, 0.0, 0.0, fx_nominal, 1.0))
 
     # gains into their clamps: an error held just below the lock threshold (kp moves
-    # by eta e^2 dy/du per sample, ki by eta e dy/du xi); the operating points and
-    # lengths are those where the identified dy/du drives kp to kp_min (with ki to
-    # ki_min) or to kp_max within the run
+    # by eta e^2 dy/du per sample, ki by eta e dy/du xi). Held positive, both gains
+    # grow (kp into kp_max); then reversed, e and the integral xi have opposite signs
+    # and ki falls into ki_min. Operating points and lengths are those where the
+    # identified dy/du does so within the run.
     lock = params["lock_error"]
-    for y, frac, n in ((20.0, 0.95, 1500), (200.0, -0.95, 420), (800.0, 0.95, 600),
-                       (50.0, -0.95, 1000)):
-        pts = [(y + frac * lock, 0.0, y, fx_nominal, 1.0)] * n
-        seq(f"gain drift e={frac:g}*lock at {y:g} rad/s", pts, n_settle=0)
+    for y, n_up, n_down in ((200.0, 1500, 600), (400.0, 1500, 600), (50.0, 1000, 0)):
+        pts = ([(y + 0.95 * lock, 0.0, y, fx_nominal, 1.0)] * n_up
+               + [(y - 0.95 * lock, 0.0, y, fx_nominal, 1.0)] * n_down)
+        seq(f"gain drift at {y:g} rad/s, e=+0.95*lock then -0.95*lock", pts, n_settle=0)
 
     # torque saturation at the dyno limit (adhesion band wider than the dyno limit),
     # adhesion limit active (narrow band) and inactive
@@ -709,7 +697,7 @@ def _random_sequences(rng, params: dict, scale: float) -> list[tuple[str, np.nda
 def generate_vectors(cfg=None, seed: int = 20241214, scale: float = 1.0) -> VectorSet:
     """The deterministic vector set for the bench configuration `cfg` (default: the
     shipped one). `scale` stretches the closed-loop and random sequences (1.0: about
-    12,000 steps; the boundary and bad-value points are always all present).
+    14,000 steps; the boundary and bad-value points are always all present).
     Same (cfg, seed, scale): the same bits."""
     from ..config import load_config
     from ..controller.snpi_rbf import params_from_config

@@ -1,0 +1,171 @@
+# Firmware stub of the dyno speed controller, for the QEMU MPS2 boards.
+#
+#   make                          production images of every target/precision
+#   make image TARGET=cortex-m7 PRECISION=f32 VARIANT=pil
+#   make plugin                   the QEMU instruction-count plugin (host gcc)
+#   make clean
+#
+# TARGET    cortex-m4f (QEMU mps2-an386, default precision f32)
+#           cortex-m7  (QEMU mps2-an500, default precision f64)
+# PRECISION f32 | f64  (f64 on cortex-m4f runs on software double precision)
+# VARIANT   production (no semihosting, no stdio) | pil (semihosting vector player)
+# FAULT_TEST 0 | 1 (PIL: undefined instruction at start) | 2 (PIL: hangs)
+# C_SRC     hand-written controller support C (dynogen_types.h, dynogen_math.c)
+# GEN_DIR   generated controller C (dynogen_ctrl_<prec>.{h,c}, dynogen_ctrl_params_<prec>.c)
+# BUILD     output root; one folder per configuration below it
+
+SHELL := /bin/bash
+FW_DIR := $(patsubst %/,%,$(dir $(abspath $(lastword $(MAKEFILE_LIST)))))
+
+TARGET ?= cortex-m4f
+VARIANT ?= production
+FAULT_TEST ?= 0
+C_SRC ?= $(abspath $(FW_DIR)/../c_src)
+GEN_DIR ?= $(C_SRC)/generated
+BUILD ?= $(FW_DIR)/build
+STACK_SIZE ?= 0x2000
+
+CROSS ?= arm-none-eabi-
+CC := $(CROSS)gcc
+SIZE := $(CROSS)size
+HOST_CC ?= gcc
+
+ifeq ($(TARGET),cortex-m4f)
+  CPU_FLAGS := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
+  DEFAULT_PRECISION := f32
+  QEMU_MACHINE := mps2-an386
+else ifeq ($(TARGET),cortex-m7)
+  CPU_FLAGS := -mcpu=cortex-m7 -mthumb -mfpu=fpv5-d16 -mfloat-abi=hard
+  DEFAULT_PRECISION := f64
+  QEMU_MACHINE := mps2-an500
+else
+  $(error TARGET must be cortex-m4f or cortex-m7, not '$(TARGET)')
+endif
+PRECISION ?= $(DEFAULT_PRECISION)
+ifeq ($(filter $(PRECISION),f32 f64),)
+  $(error PRECISION must be f32 or f64, not '$(PRECISION)')
+endif
+ifeq ($(filter $(VARIANT),production pil),)
+  $(error VARIANT must be production or pil, not '$(VARIANT)')
+endif
+ifneq ($(FAULT_TEST),0)
+  ifneq ($(VARIANT),pil)
+    $(error FAULT_TEST needs VARIANT=pil)
+  endif
+  FAULT_SUFFIX := -fault$(FAULT_TEST)
+endif
+
+NAME := dynogen-fw-$(TARGET)-$(PRECISION)-$(VARIANT)$(FAULT_SUFFIX)
+OUT := $(BUILD)/$(TARGET)-$(PRECISION)-$(VARIANT)$(FAULT_SUFFIX)
+ELF := $(OUT)/$(NAME).elf
+PREC_UPPER := $(shell echo $(PRECISION) | tr a-z A-Z)
+
+# C99 without contraction or fast-math: the target must compute the host's bits.
+CSTD := -std=c99 -ffp-contract=off -fno-fast-math
+WARN := -Wall -Wextra -Wpedantic -Wconversion -Wdouble-promotion -Wshadow -Wcast-qual \
+        -Wstrict-prototypes -Wmissing-prototypes -Wundef -Werror
+OPT := -O2 -g
+# The generated controller is one long straight-line function: -O3 executes about
+# 14 % fewer instructions per step than -O2 at the same size and stack (measured).
+CTRL_OPT := -O3 -g
+DEFS := -DFW_PRECISION_$(PREC_UPPER)
+ifeq ($(VARIANT),pil)
+  DEFS += -DFW_PIL -DFW_FAULT_TEST=$(FAULT_TEST)
+endif
+INCS := -I$(FW_DIR)/src -I$(FW_DIR)/pil -I$(C_SRC) -I$(GEN_DIR)
+COMMON_CFLAGS := $(CPU_FLAGS) $(CSTD) $(WARN) -ffunction-sections -fdata-sections \
+          -fno-common -fstack-usage -MMD -MP $(DEFS) $(INCS)
+CFLAGS := $(COMMON_CFLAGS) $(OPT)
+CTRL_CFLAGS := $(COMMON_CFLAGS) $(CTRL_OPT)
+# The reset handler's loops must stay loops (no memcpy/memset before .data/.bss exist).
+STARTUP_CFLAGS := -fno-tree-loop-distribute-patterns
+# newlib's libc is linked for memcpy/memset only; there are no system calls, so any
+# use of stdio or another OS service fails to link.
+LDFLAGS := $(CPU_FLAGS) -nostartfiles --specs=nano.specs -T $(FW_DIR)/mps2.ld \
+           -Wl,--defsym=FW_STACK_SIZE=$(STACK_SIZE) -Wl,--gc-sections -Wl,--fatal-warnings \
+           -Wl,--no-warn-rwx-segments -Wl,-Map=$(OUT)/$(NAME).map -Wl,--cref
+LDLIBS := -lc -lgcc
+
+COMMON_SRC := $(FW_DIR)/src/startup.c $(FW_DIR)/src/cpu.c $(FW_DIR)/src/control_loop.c \
+              $(FW_DIR)/src/hal_systick.c
+PROD_SRC := $(FW_DIR)/src/main_prod.c $(FW_DIR)/src/hal_stub.c $(FW_DIR)/src/fault_prod.c
+PIL_SRC := $(FW_DIR)/pil/main_pil.c $(FW_DIR)/pil/hal_pil.c $(FW_DIR)/pil/fault_pil.c \
+           $(FW_DIR)/pil/semihost.c $(FW_DIR)/pil/pil_io.c $(FW_DIR)/pil/stack_probe.c
+CTRL_SRC := $(GEN_DIR)/dynogen_ctrl_$(PRECISION).c $(GEN_DIR)/dynogen_ctrl_params_$(PRECISION).c \
+            $(C_SRC)/dynogen_math.c
+
+ifeq ($(VARIANT),pil)
+  FW_SRC := $(COMMON_SRC) $(PIL_SRC)
+else
+  FW_SRC := $(COMMON_SRC) $(PROD_SRC)
+endif
+
+FW_OBJ := $(patsubst $(FW_DIR)/%.c,$(OUT)/fw/%.o,$(FW_SRC))
+CTRL_OBJ := $(OUT)/ctrl/dynogen_ctrl_$(PRECISION).o $(OUT)/ctrl/dynogen_ctrl_params_$(PRECISION).o \
+            $(OUT)/ctrl/dynogen_math.o
+OBJ := $(FW_OBJ) $(CTRL_OBJ)
+
+# Rebuild everything when the configuration (flags, source folders) changes.
+CONFIG_TEXT := $(CC) $(CFLAGS) $(CTRL_CFLAGS) $(STARTUP_CFLAGS) $(LDFLAGS) $(LDLIBS) $(C_SRC) $(GEN_DIR)
+CONFIG_STAMP := $(OUT)/build.cfg
+
+PLUGIN_SRC := $(FW_DIR)/plugin/insn_count.c
+PLUGIN := $(BUILD)/plugin/libdynogen_insn.so
+
+.PHONY: all image check-sources plugin sizes clean FORCE
+
+all:
+	$(MAKE) -f $(FW_DIR)/Makefile image TARGET=cortex-m4f PRECISION=f32 VARIANT=production
+	$(MAKE) -f $(FW_DIR)/Makefile image TARGET=cortex-m7 PRECISION=f64 VARIANT=production
+	$(MAKE) -f $(FW_DIR)/Makefile image TARGET=cortex-m7 PRECISION=f32 VARIANT=production
+
+image: check-sources $(ELF)
+	@echo "$(ELF) ($(QEMU_MACHINE))"
+
+check-sources:
+	@for f in $(CTRL_SRC) $(C_SRC)/dynogen_types.h $(GEN_DIR)/dynogen_ctrl_$(PRECISION).h; do \
+	  [ -f "$$f" ] || { echo "missing $$f: generate the controller C first (dynogen codegen --out $(GEN_DIR))" >&2; exit 1; }; \
+	done
+
+$(CONFIG_STAMP): FORCE
+	@mkdir -p $(OUT)
+	@echo '$(CONFIG_TEXT)' | cmp -s - $@ || echo '$(CONFIG_TEXT)' > $@
+
+$(OUT)/fw/src/startup.o: $(FW_DIR)/src/startup.c $(CONFIG_STAMP)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) $(STARTUP_CFLAGS) -c $< -o $@
+
+$(OUT)/fw/%.o: $(FW_DIR)/%.c $(CONFIG_STAMP)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -c $< -o $@
+
+$(OUT)/ctrl/%.o: $(GEN_DIR)/%.c $(CONFIG_STAMP)
+	@mkdir -p $(dir $@)
+	$(CC) $(CTRL_CFLAGS) -c $< -o $@
+
+$(OUT)/ctrl/dynogen_math.o: $(C_SRC)/dynogen_math.c $(CONFIG_STAMP)
+	@mkdir -p $(dir $@)
+	$(CC) $(CTRL_CFLAGS) -c $< -o $@
+
+$(ELF): $(OBJ) $(FW_DIR)/mps2.ld $(CONFIG_STAMP)
+	$(CC) $(LDFLAGS) $(OBJ) $(LDLIBS) -o $@
+	$(SIZE) -A $(CTRL_OBJ) > $(OUT)/controller-size.txt
+	$(SIZE) $@
+
+sizes: $(ELF)
+	@cat $(OUT)/controller-size.txt
+
+# QEMU TCG plugin counting the instructions of each controller step (host shared object).
+plugin: $(PLUGIN)
+
+$(PLUGIN): $(PLUGIN_SRC) $(FW_DIR)/plugin/qemu_plugin_api.h
+	@mkdir -p $(dir $@)
+	$(HOST_CC) -std=c99 -O2 -Wall -Wextra -Werror -fPIC -shared -fvisibility=hidden \
+	  -I$(FW_DIR)/plugin $< -o $@
+
+clean:
+	rm -rf $(BUILD)
+
+FORCE:
+
+-include $(OBJ:.o=.d)

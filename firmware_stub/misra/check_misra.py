@@ -1,0 +1,131 @@
+"""MISRA C:2012 check of the firmware stub with cppcheck's MISRA addon.
+
+    python firmware_stub/misra/check_misra.py [--gen-dir DIR] [--c-src DIR]
+
+Runs cppcheck 2.10 (`--enable=all`, MISRA addon) over the firmware sources in each
+build configuration (production and PIL, f32 and f64; one configuration at a time,
+since the variants define the same HAL functions), with the project's rule-text file
+(codegen/misra/rule_texts.txt, the code generation's MISRA gate; or
+firmware_stub/misra/rule_texts.txt when that one is absent) so every finding
+carries its text. Findings in firmware_stub/ files are checked against the
+deviations listed in firmware_stub/MISRA_DEVIATIONS.md (table rows
+`| rule | file | reason |`); findings in the generated or hand-written controller C
+are the code generation gate's and are not reported here.
+Exit status: 0 no finding outside the listed deviations, 1 findings, 2 cannot run.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+FW = Path(__file__).resolve().parents[1]
+ROOT = FW.parent
+import os
+
+#: where Debian's cppcheck package puts the MISRA addon (DYNOGEN_MISRA_ADDON overrides)
+ADDON_CANDIDATES = ("/usr/lib/x86_64-linux-gnu/cppcheck/addons/misra.py",
+                    "/usr/lib/aarch64-linux-gnu/cppcheck/addons/misra.py",
+                    "/usr/lib/cppcheck/addons/misra.py", "/usr/share/cppcheck/addons/misra.py")
+ADDON = Path(os.environ.get("DYNOGEN_MISRA_ADDON")
+             or next((p for p in ADDON_CANDIDATES if Path(p).is_file()), ADDON_CANDIDATES[0]))
+RULE_TEXT_CANDIDATES = (ROOT / "codegen" / "misra" / "rule_texts.txt",
+                        FW / "misra" / "rule_texts.txt")
+DEVIATIONS = FW / "MISRA_DEVIATIONS.md"
+
+COMMON = ["src/startup.c", "src/cpu.c", "src/control_loop.c", "src/hal_systick.c"]
+VARIANTS = {
+    "production": COMMON + ["src/main_prod.c", "src/hal_stub.c", "src/fault_prod.c"],
+    "pil": COMMON + ["pil/main_pil.c", "pil/hal_pil.c", "pil/fault_pil.c", "pil/semihost.c",
+                     "pil/pil_io.c", "pil/stack_probe.c"],
+}
+
+
+def deviations() -> dict[tuple[str, str], str]:
+    """(rule, file) -> reason, from the deviations table."""
+    out = {}
+    if DEVIATIONS.is_file():
+        for line in DEVIATIONS.read_text("utf-8").splitlines():
+            m = re.match(r"^\|\s*(?:Rule |Dir )?(\d+\.\d+)\s*\|\s*`?([^|`]+?)`?\s*\|\s*([^|]+?)\s*\|", line)
+            if m:
+                out[(m.group(1), m.group(2).split(":")[0].strip())] = m.group(3)
+    return out
+
+
+def run(variant: str, precision: str, gen_dir: Path, c_src: Path, work: Path) -> list[dict]:
+    rule_texts = next((p for p in RULE_TEXT_CANDIDATES if p.is_file()), None)
+    args = [f"--rule-texts={rule_texts}"] if rule_texts else []
+    cfg = work / f"misra-{variant}-{precision}.json"
+    cfg.write_text(json.dumps({"script": str(ADDON), "args": args}))
+    build = work / f"build-{variant}-{precision}"
+    build.mkdir(parents=True, exist_ok=True)
+    defs = [f"-DFW_PRECISION_{precision.upper()}"]
+    if variant == "pil":
+        defs += ["-DFW_PIL", "-DFW_FAULT_TEST=0"]
+    cmd = ["cppcheck", "--std=c99", "--language=c", "--enable=all", "--inconclusive",
+           f"--addon={cfg}", f"--addon-python={sys.executable}", f"--cppcheck-build-dir={build}",
+           "--suppress=missingIncludeSystem", "--suppress=unusedFunction", "--quiet",
+           "--template={file}|{line}|{id}|{severity}|{message}", "-D__GNUC__", *defs,
+           f"-I{FW / 'src'}", f"-I{FW / 'pil'}", f"-I{c_src}", f"-I{gen_dir}",
+           *[str(FW / s) for s in VARIANTS[variant]]]
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=work)
+    findings = []
+    for line in (proc.stdout + proc.stderr).splitlines():
+        parts = line.split("|", 4)
+        if len(parts) == 5 and parts[1].isdigit():
+            path = Path(parts[0]).resolve()
+            try:
+                rel = path.relative_to(FW).as_posix()
+            except ValueError:
+                continue            # controller C: the code generation gate's
+            rule = parts[2].replace("misra-c2012-", "")
+            findings.append({"file": rel, "line": int(parts[1]), "rule": rule,
+                             "text": parts[4], "config": f"{variant}/{precision}"})
+        elif line.strip():
+            findings.append({"file": "cppcheck", "line": 0, "rule": "output", "text": line.strip(),
+                             "config": f"{variant}/{precision}"})
+    return findings
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--gen-dir", type=Path, default=ROOT / "c_src" / "generated")
+    ap.add_argument("--c-src", type=Path, default=ROOT / "c_src")
+    ap.add_argument("--json", type=Path, default=None, help="write all findings here")
+    a = ap.parse_args(argv)
+    if shutil.which("cppcheck") is None or not ADDON.is_file():
+        print("check_misra: cppcheck and its MISRA addon are needed: apt-get install cppcheck",
+              file=sys.stderr)
+        return 2
+    for f in ("dynogen_ctrl_f32.h", "dynogen_ctrl_f64.h"):
+        if not (a.gen_dir / f).is_file():
+            print(f"check_misra: {a.gen_dir / f} missing (generated controller C)", file=sys.stderr)
+            return 2
+    devs = deviations()
+    findings = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for variant in VARIANTS:
+            for precision in ("f32", "f64"):
+                findings += run(variant, precision, a.gen_dir.resolve(), a.c_src.resolve(), Path(tmp))
+    unique = {(f["file"], f["line"], f["rule"]): f for f in findings}
+    open_findings, deviated = [], []
+    for f in unique.values():
+        rule_no = f["rule"].split()[0]
+        (deviated if (rule_no, f["file"]) in devs else open_findings).append(f)
+    if a.json:
+        a.json.write_text(json.dumps({"open": open_findings, "deviated": deviated}, indent=2))
+    for f in sorted(deviated, key=lambda f: (f["file"], f["line"])):
+        print(f"deviation  {f['file']}:{f['line']}: {f['rule']} {f['text']}")
+    for f in sorted(open_findings, key=lambda f: (f["file"], f["line"])):
+        print(f"FINDING    {f['file']}:{f['line']}: {f['rule']} {f['text']} [{f['config']}]")
+    print(f"{len(open_findings)} findings, {len(deviated)} covered by MISRA_DEVIATIONS.md")
+    return 1 if open_findings else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,66 @@
+/**
+ * @file control_loop.c
+ * @brief The dyno speed control loop.
+ *
+ * The controller instance is owned by this file. It is written by the control
+ * timer interrupt only (control_loop_tick) while the timer runs, and by
+ * control_loop_init/reset only while it is stopped, so no locking is needed.
+ */
+#include <stdint.h>
+
+#include "control_loop.h"
+#include "hal.h"
+
+static fw_ctrl_t control_instance;
+
+void control_loop_init(void)
+{
+    fw_ctrl_init(&control_instance, &FW_CTRL_DEFAULT_PARAMS);
+}
+
+void control_loop_reset(void)
+{
+    fw_ctrl_reset(&control_instance);
+}
+
+int32_t control_loop_start(void)
+{
+    int32_t status;
+    const fw_real_t period_us = control_instance.params.ts * FW_REAL_US_PER_S;
+    /* written as a positive test so that a NaN period is refused too */
+    if ((period_us >= FW_REAL_HALF) && (period_us <= FW_REAL_PERIOD_MAX_US))
+    {
+        status = hal_control_timer_start((uint32_t)(period_us + FW_REAL_HALF));
+    }
+    else
+    {
+        status = HAL_ERR_RANGE;
+    }
+    return status;
+}
+
+void control_loop_stop(void)
+{
+    hal_control_timer_stop();
+}
+
+void control_loop_tick(void)
+{
+    hal_reference_t ref;
+    fw_ctrl_in_t in;
+    fw_ctrl_out_t out;
+
+    hal_reference_read(&ref);
+    in.omega_ref = ref.omega_ref;
+    in.domega_ref = ref.domega_ref;
+    in.omega_meas = hal_speed_sensor_read();
+    in.fx_max = ref.fx_max;
+    in.enable = ref.enable;
+    fw_ctrl_step(&control_instance, &in, &out);
+    hal_torque_write(&out);
+}
+
+const fw_ctrl_t *control_loop_instance(void)
+{
+    return &control_instance;
+}

@@ -1,0 +1,72 @@
+/**
+ * @file hal.h
+ * @brief Hardware abstraction of the dyno speed-controller board.
+ *
+ * Three services: the dyno speed sensor, the references from the bench's real-time
+ * model link (speed, acceleration, adhesion limit, enable), the torque command to the
+ * dyno inverter, and the periodic control timer. The timer is SysTick on every
+ * build (hal_systick.c); the sensor and actuator side is hal_stub.c in production
+ * (register stand-ins) and pil/hal_pil.c in the processor-in-the-loop build (test
+ * vectors in, outputs and state recorded).
+ */
+#ifndef FW_HAL_H
+#define FW_HAL_H
+
+#include <stdint.h>
+
+#include "fw_ctrl.h"
+
+/** Core clock of the MPS2 FPGA images (SysTick counts it). */
+#define HAL_SYSCLK_HZ (25000000u)
+/** SysTick counts per microsecond. */
+#define HAL_SYSCLK_PER_US (HAL_SYSCLK_HZ / 1000000u)
+
+/** Status of the HAL calls. */
+#define HAL_OK        (0)
+#define HAL_ERR_RANGE (-1)
+
+/** References received from the real-time model each control sample. */
+typedef struct
+{
+    fw_real_t omega_ref;    /**< reference dyno speed, rad/s */
+    fw_real_t domega_ref;   /**< reference acceleration, rad/s^2 */
+    fw_real_t fx_max;       /**< adhesion-limited tyre force, N */
+    fw_real_t enable;       /**< 1: control, 0: zero torque */
+} hal_reference_t;
+
+/** Initialise the sensor and actuator side; the torque command starts at zero. */
+void hal_init(void);
+
+/**
+ * @brief Read the measured dyno speed.
+ * @return speed in rad/s
+ */
+fw_real_t hal_speed_sensor_read(void);
+
+/**
+ * @brief Read the references of this control sample.
+ * @param[out] ref references
+ */
+void hal_reference_read(hal_reference_t *ref);
+
+/**
+ * @brief Send the controller's output to the dyno inverter (torque_cmd) and the
+ *        status word to the bench supervisor.
+ * @param[in] out controller output of this sample
+ */
+void hal_torque_write(const fw_ctrl_out_t *out);
+
+/** Command zero torque at once (fault reaction). */
+void hal_torque_safe(void);
+
+/**
+ * @brief Start the periodic control timer; its interrupt calls control_loop_tick().
+ * @param[in] period_us period in microseconds, 1 .. 500000
+ * @return HAL_OK, or HAL_ERR_RANGE if the period cannot be produced
+ */
+int32_t hal_control_timer_start(uint32_t period_us);
+
+/** Stop the control timer and discard a pending tick. */
+void hal_control_timer_stop(void);
+
+#endif /* FW_HAL_H */

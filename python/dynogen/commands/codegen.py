@@ -1,0 +1,58 @@
+"""`dynogen codegen`: generate the controller's MISRA-style C from the reference model."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+HELP = "generate the controller's C code (f64/f32) and manifest.json"
+
+DESCRIPTION = """\
+Trace the SNPI-RBF controller step of the reference model with CasADi and write
+MISRA-style C99 for it: per precision a header (instance, parameter, state, input and
+output structs, status bits, API), the init/reset/step source and a file of default
+parameters taken from the bench configuration, plus manifest.json (generator
+version, hashes of the model source and configuration, operation counts and the
+sha256 of every file). The same inputs give byte-identical files. The files are
+written to a temporary folder inside DIR and moved into place only when all are
+complete; on any error nothing is written.
+
+exit status: 0 success, 1 output folder not writable or code generation failed,
+2 bad configuration or usage."""
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser("codegen", help=HELP, description=DESCRIPTION,
+                                   formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--config", metavar="FILE", default=None,
+                        help="bench configuration TOML (default: the shipped bench.toml)")
+    parser.add_argument("--precision", choices=("f64", "f32", "all"), default="all",
+                        help="which variant to generate: f64 (float64_t), f32 (float32_t) "
+                             "or all (both; default)")
+    parser.add_argument("--out", metavar="DIR", required=True,
+                        help="output folder (created if missing; existing files of the "
+                             "same names are replaced)")
+    parser.set_defaults(run=run)
+
+
+def run(args) -> int:
+    from dynogen.codegen import emit, generate
+    from dynogen.config import load_config
+
+    cfg = load_config(args.config)          # ConfigError -> exit 2 (cli.main)
+    try:
+        result = generate.generate(cfg, generate.PRECISION_CHOICES[args.precision])
+        written = generate.write_files(result.files, args.out)
+    except generate.OutputError as exc:
+        print(f"dynogen codegen: {exc}; nothing written", file=sys.stderr)
+        return 1
+    except emit.CodegenError as exc:
+        print(f"dynogen codegen: code generation failed: {exc}; nothing written", file=sys.stderr)
+        return 1
+    for path in written:
+        print(path)
+    funcs = result.manifest["functions"]
+    summary = ", ".join(f"{name}: {info['operations']} operations" for name, info in funcs.items()
+                        if "_step_" in name)
+    print(f"dynogen codegen: {len(written)} files in {args.out} ({summary}; "
+          f"{result.seconds:.2f} s)")
+    return 0

@@ -1,0 +1,534 @@
+"""Processor-in-the-loop: the generated controller on an emulated Cortex-M, bit for bit.
+
+`run_pil` builds the firmware stub (firmware_stub/, arm-none-eabi-gcc) in its PIL
+variant for a target and precision, plays a vector set through it under QEMU, and
+compares every output and state element of every step with the Python reference
+(`reference.run_reference`): the target must compute the host's bits (0 ULP).
+
+The firmware runs the production control path: the SysTick interrupt at the
+parameters' sample time calls the generated step through the HAL, whose PIL
+implementation feeds the vectors and records the results (semihosting files). QEMU
+runs with `-icount shift=0,sleep=off`: virtual time advances with the instructions
+and jumps over the idle time between ticks, so the run is deterministic and fast.
+
+Metrics (pil.json):
+- instructions per controller step, min/mean/max over the vector set, counted
+  exactly by a TCG plugin built from firmware_stub/plugin (every executed guest
+  instruction from the step's entry to its return into the control-loop tick,
+  callees and libgcc helpers included);
+- code size of the controller (generated C and dynogen_math) per section, from the
+  linker map of the production image, and the libgcc/libc helpers linked in;
+- stack per function (.su of -fstack-usage), and the measured worst case by stack
+  painting: of the step itself (thread-mode replay of every vector) and of the
+  whole control interrupt path (exception frame, handler, tick, step);
+- state RAM: sizeof of the instance, state and parameter structs on the target.
+
+`check_tools` names the Debian packages when the cross compiler, newlib or QEMU is
+missing.
+"""
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import subprocess
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .reference import compare_results, controller_declarations, run_reference, step_labeler
+from .vectors import VectorSet, read_results, write_vectors
+
+DEBIAN_PACKAGES = ("gcc-arm-none-eabi", "libnewlib-arm-none-eabi", "qemu-system-arm")
+
+#: PIL image exit status (firmware_stub/pil/pil.h)
+PIL_EXIT = {0: "ok", 2: "vector file missing or malformed", 3: "processor fault",
+            4: "result file cannot be written", 5: "control timer cannot run at ts"}
+
+#: targets of issue 5
+LIMITS = {"instructions_per_step": 1000, "controller_text_bytes": 8192, "stack_bytes": 256,
+          "production_warnings": 0}
+
+
+@dataclass(frozen=True)
+class Target:
+    name: str
+    machine: str
+    default_precision: str
+    #: precisions with an instruction-count target (software double on the M4F has none)
+    timed_precisions: tuple[str, ...]
+
+
+TARGETS = {
+    "cortex-m4f": Target("cortex-m4f", "mps2-an386", "f32", ("f32",)),
+    "cortex-m7": Target("cortex-m7", "mps2-an500", "f64", ("f64", "f32")),
+}
+
+
+class PilError(RuntimeError):
+    """The PIL run could not be carried out (tools, build, emulator, files)."""
+
+
+class ToolMissing(PilError):
+    """A required program or library is not installed."""
+
+
+def repo_root() -> Path:
+    return Path(__file__).resolve().parents[3]
+
+
+def firmware_dir() -> Path:
+    return repo_root() / "firmware_stub"
+
+
+def default_c_dirs() -> tuple[Path, Path]:
+    """(hand-written C folder, generated C folder) of the repository."""
+    c_src = repo_root() / "c_src"
+    return c_src, c_src / "generated"
+
+
+def _install_hint() -> str:
+    return ("install the Debian packages: apt-get install " + " ".join(DEBIAN_PACKAGES)
+            + " (or run `make setup`)")
+
+
+def check_tools() -> dict[str, str]:
+    """Paths of the tools the PIL run needs; ToolMissing names what to install."""
+    found, missing = {}, []
+    for tool in ("arm-none-eabi-gcc", "arm-none-eabi-nm", "arm-none-eabi-size",
+                 "qemu-system-arm", "make", "gcc"):
+        path = shutil.which(tool)
+        if path is None:
+            missing.append(tool)
+        else:
+            found[tool] = path
+    if missing:
+        raise ToolMissing(f"{', '.join(missing)} not found on PATH: {_install_hint()}")
+    probe = subprocess.run([found["arm-none-eabi-gcc"], "-mcpu=cortex-m4", "-mthumb",
+                            "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16",
+                            "-print-file-name=libc_nano.a"],
+                           capture_output=True, text=True)
+    if probe.returncode != 0 or not os.path.isabs(probe.stdout.strip()):
+        raise ToolMissing(f"newlib for arm-none-eabi (libc_nano.a) not found: {_install_hint()}")
+    return found
+
+
+def tool_versions(tools: dict[str, str]) -> dict[str, str]:
+    out = {}
+    for name in ("arm-none-eabi-gcc", "qemu-system-arm"):
+        r = subprocess.run([tools[name], "--version"], capture_output=True, text=True)
+        out[name] = (r.stdout.splitlines() or ["?"])[0]
+    return out
+
+
+# --------------------------------------------------------------------------- build
+
+@dataclass
+class Build:
+    elf: Path
+    map: Path
+    folder: Path
+    output: str          # compiler and linker messages (stderr)
+    warnings: int
+
+
+def build_image(target: str, precision: str, variant: str, build_root: Path | None = None,
+                c_src: Path | None = None, gen_dir: Path | None = None,
+                fault_test: int = 0) -> Build:
+    """Build one firmware image with the firmware Makefile; PilError on failure."""
+    tgt = TARGETS[target]
+    c_src0, gen0 = default_c_dirs()
+    c_src = Path(c_src or c_src0).resolve()
+    gen_dir = Path(gen_dir or gen0).resolve()
+    build_root = Path(build_root or firmware_dir() / "build").resolve()
+    for f in (gen_dir / f"dynogen_ctrl_{precision}.c", gen_dir / f"dynogen_ctrl_{precision}.h",
+              gen_dir / f"dynogen_ctrl_params_{precision}.c", c_src / "dynogen_math.c",
+              c_src / "dynogen_types.h"):
+        if not f.is_file():
+            raise PilError(f"{f} is missing: generate the controller C first "
+                           f"(dynogen codegen --out {gen_dir})")
+    cmd = ["make", "--no-print-directory", f"-j{min(4, os.cpu_count() or 1)}",
+           "-C", str(firmware_dir()), "image",
+           f"TARGET={tgt.name}", f"PRECISION={precision}", f"VARIANT={variant}",
+           f"FAULT_TEST={fault_test}", f"BUILD={build_root}", f"C_SRC={c_src}",
+           f"GEN_DIR={gen_dir}"]
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode != 0:
+        tail = "\n".join((r.stdout + r.stderr).strip().splitlines()[-25:])
+        raise PilError(f"firmware build failed ({target} {precision} {variant}):\n{tail}")
+    suffix = f"-fault{fault_test}" if fault_test else ""
+    folder = build_root / f"{tgt.name}-{precision}-{variant}{suffix}"
+    name = f"dynogen-fw-{tgt.name}-{precision}-{variant}{suffix}"
+    warnings = len(re.findall(r"\bwarning\b", r.stderr, flags=re.IGNORECASE))
+    return Build(folder / f"{name}.elf", folder / f"{name}.map", folder, r.stderr, warnings)
+
+
+def build_plugin(build_root: Path | None = None) -> Path:
+    """Build the instruction-count plugin (host shared object)."""
+    build_root = Path(build_root or firmware_dir() / "build").resolve()
+    cmd = ["make", "--no-print-directory", "-C", str(firmware_dir()), "plugin",
+           f"BUILD={build_root}"]
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode != 0:
+        raise PilError("QEMU plugin build failed:\n" + (r.stdout + r.stderr)[-3000:])
+    return build_root / "plugin" / "libdynogen_insn.so"
+
+
+def symbols(elf: Path) -> dict[str, tuple[int, int]]:
+    """name -> (address without the Thumb bit, size) of the defined symbols."""
+    r = subprocess.run(["arm-none-eabi-nm", "-S", "--defined-only", str(elf)],
+                       capture_output=True, text=True, check=True)
+    out = {}
+    for line in r.stdout.splitlines():
+        parts = line.split()
+        if len(parts) == 4:
+            out[parts[3]] = (int(parts[0], 16) & ~1, int(parts[1], 16))
+    return out
+
+
+# --------------------------------------------------------------------------- sizes
+
+_SECTION_KINDS = (".text", ".rodata", ".data", ".bss")
+
+
+def _kind(section: str) -> str | None:
+    for k in _SECTION_KINDS:
+        if section == k or section.startswith(k + "."):
+            return k
+    if section.startswith("COMMON"):
+        return ".bss"
+    return None
+
+
+def map_input_sections(map_file: Path) -> list[tuple[str, int, str]]:
+    """(input section, size, object) of every section linked into the image."""
+    text = map_file.read_text(errors="replace")
+    start = text.find("Linker script and memory map")
+    lines = text[start:].splitlines() if start >= 0 else []
+    out = []
+    pending = None
+    for line in lines:
+        if pending is not None:
+            m = re.match(r"^\s+0x([0-9a-f]+)\s+0x([0-9a-f]+)\s+(\S.*)$", line)
+            if m:
+                out.append((pending, int(m.group(2), 16), m.group(3).strip()))
+            pending = None
+            continue
+        m = re.match(r"^ (\.\S+|COMMON)\s+0x([0-9a-f]+)\s+0x([0-9a-f]+)\s+(\S.*)$", line)
+        if m:
+            out.append((m.group(1), int(m.group(3), 16), m.group(4).strip()))
+            continue
+        m = re.match(r"^ (\.\S+|COMMON)$", line)
+        if m:
+            pending = m.group(1)
+    return out
+
+
+def code_size(map_file: Path, precision: str) -> dict:
+    """Sizes per section kind of the controller objects and of the library helpers."""
+    controller = {k: 0 for k in _SECTION_KINDS}
+    per_object: dict[str, dict[str, int]] = {}
+    helpers: dict[str, int] = {}
+    ctrl_objs = (f"dynogen_ctrl_{precision}.o", f"dynogen_ctrl_params_{precision}.o",
+                 "dynogen_math.o")
+    for section, size, obj in map_input_sections(map_file):
+        kind = _kind(section)
+        if kind is None or size == 0:
+            continue
+        base = os.path.basename(obj)
+        if base in ctrl_objs and "/ctrl/" in obj.replace(os.sep, "/"):
+            controller[kind] += size
+            per_object.setdefault(base, {k: 0 for k in _SECTION_KINDS})[kind] += size
+        elif ".a(" in obj and kind == ".text":
+            member = obj[obj.rindex("(") + 1:].rstrip(")")
+            lib = os.path.basename(obj[:obj.rindex("(")])
+            helpers[f"{lib}({member})"] = helpers.get(f"{lib}({member})", 0) + size
+    return {"controller": controller, "controller_objects": per_object,
+            "library_text": dict(sorted(helpers.items())),
+            "library_text_total": sum(helpers.values())}
+
+
+def elf_size(elf: Path) -> dict:
+    r = subprocess.run(["arm-none-eabi-size", str(elf)], capture_output=True, text=True, check=True)
+    vals = r.stdout.splitlines()[1].split()
+    return {"text": int(vals[0]), "data": int(vals[1]), "bss": int(vals[2])}
+
+
+def stack_usage(folder: Path) -> list[dict]:
+    """Per-function stack frames from the .su files of a build folder."""
+    rows = []
+    for su in sorted(folder.rglob("*.su")):
+        for line in su.read_text().splitlines():
+            parts = line.split("\t")
+            if len(parts) != 3:
+                continue
+            loc, size, qual = parts
+            func = loc.rsplit(":", 1)[-1]
+            rows.append({"function": func, "bytes": int(size), "qualifier": qual,
+                         "object": su.with_suffix(".o").name})
+    return rows
+
+
+# --------------------------------------------------------------------------- run
+
+@dataclass
+class QemuRun:
+    returncode: int | None
+    console: str
+    seconds: float
+    timed_out: bool
+
+
+def run_qemu(machine: str, elf: Path, cwd: Path, plugin: list[str] | None = None,
+             timeout: float = 300.0) -> QemuRun:
+    """Run an image with semihosting in `cwd`; kill it after `timeout` seconds."""
+    cmd = ["qemu-system-arm", "-M", machine, "-nographic", "-monitor", "none",
+           "-semihosting-config", "enable=on,target=native",
+           "-icount", "shift=0,align=off,sleep=off", "-no-reboot", "-kernel", str(elf)]
+    if plugin:
+        cmd += ["-plugin", ",".join(plugin)]
+    t0 = time.monotonic()
+    proc = subprocess.Popen(cmd, cwd=cwd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, errors="replace")
+    try:
+        out, _ = proc.communicate(timeout=timeout)
+        return QemuRun(proc.returncode, out, time.monotonic() - t0, False)
+    except subprocess.TimeoutExpired:
+        # SIGTERM first: QEMU shuts down cleanly and the plugin writes its counts
+        proc.terminate()
+        try:
+            out, _ = proc.communicate(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            out, _ = proc.communicate()
+        return QemuRun(None, out or "", time.monotonic() - t0, True)
+
+
+def _no_comma(p: Path, what: str) -> str:
+    s = str(p)
+    if "," in s:
+        raise PilError(f"{what} path {s!r} contains a comma, which QEMU's option syntax cannot take")
+    return s
+
+
+def _instruction_stats(counts: np.ndarray) -> dict:
+    return {"min": int(counts.min()), "mean": round(float(counts.mean()), 2),
+            "max": int(counts.max()), "steps_measured": int(counts.size),
+            "method": "QEMU TCG plugin (firmware_stub/plugin/insn_count.c): every executed "
+                      "guest instruction from the step's entry to its return into "
+                      "control_loop_tick, callees and library helpers included"}
+
+
+def _sequence_instruction_stats(vectors: VectorSet, counts: np.ndarray) -> dict:
+    out = {}
+    for (label, n), start in zip(vectors.sequences, vectors.starts()):
+        c = counts[start:start + n]
+        out[label] = {"min": int(c.min()), "mean": round(float(c.mean()), 1), "max": int(c.max())}
+    return out
+
+
+def _target(value, limit, applies=True, note=None) -> dict:
+    d = {"value": value, "limit": limit, "applies": applies,
+         "met": (value is not None and value <= limit) if applies else None}
+    if note:
+        d["note"] = note
+    return d
+
+
+def run_pil(target: str, precision: str | None, vectors: VectorSet, out_dir: Path,
+            cfg=None, c_src: Path | None = None, gen_dir: Path | None = None,
+            build_root: Path | None = None, timeout: float = 300.0,
+            log=None) -> dict:
+    """Build, run and compare; write pil.json and the run files into out_dir.
+
+    Returns the pil.json dict; `report["passed"]` is True when every output and state
+    element is bit-identical to the reference and every applicable target is met.
+    Raises ToolMissing / PilError when the run cannot be carried out.
+    """
+    from ..config import load_config
+    from ..controller.snpi_rbf import params_from_config
+
+    def say(msg):
+        if log is not None:
+            print(msg, file=log, flush=True)
+
+    if target not in TARGETS:
+        raise PilError(f"unknown target {target!r}: expected one of {', '.join(TARGETS)}")
+    tgt = TARGETS[target]
+    precision = precision or tgt.default_precision
+    if precision not in ("f32", "f64"):
+        raise PilError(f"unknown precision {precision!r}: expected f32 or f64")
+    tools = check_tools()
+    cfg = cfg if cfg is not None else load_config()
+    params = params_from_config(cfg)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+
+    say(f"building the firmware ({target}, {precision}) ...")
+    prod = build_image(target, precision, "production", build_root, c_src, gen_dir)
+    pil = build_image(target, precision, "pil", build_root, c_src, gen_dir)
+    plugin = build_plugin(build_root)
+    syms = symbols(pil.elf)
+    step_name = f"dynogen_ctrl_step_{precision}"
+    for name in (step_name, "control_loop_tick"):
+        if name not in syms:
+            raise PilError(f"symbol {name} not found in {pil.elf}")
+    entry = syms[step_name][0]
+    caller_lo, caller_size = syms["control_loop_tick"]
+
+    write_vectors(out_dir / "vectors.dgv", vectors, precision)
+    for stale in ("results.dgr", "insn_counts.bin"):
+        (out_dir / stale).unlink(missing_ok=True)
+    plugin_args = [_no_comma(plugin, "plugin"), f"entry={entry:#x}", f"caller_lo={caller_lo:#x}",
+                   f"caller_hi={caller_lo + caller_size:#x}", "out=insn_counts.bin"]
+    _no_comma(pil.elf, "image")
+    say(f"running {vectors.n_steps} steps under qemu-system-arm -M {tgt.machine} ...")
+    run = run_qemu(tgt.machine, pil.elf, out_dir, plugin_args, timeout)
+    (out_dir / "qemu-console.txt").write_text(run.console)
+    shutil.copy2(pil.elf, out_dir / pil.elf.name)
+    shutil.copy2(pil.map, out_dir / pil.map.name)
+
+    report = {
+        "target": target, "machine": tgt.machine, "precision": precision,
+        "tools": tool_versions(tools),
+        "vectors": {"steps": vectors.n_steps, "sequences": len(vectors.sequences),
+                    "seed": vectors.seed},
+        "run": {"qemu_seconds": round(run.seconds, 2), "exit_status": run.returncode,
+                "timed_out": run.timed_out},
+        "images": {"pil": pil.elf.name, "production": prod.elf.name},
+    }
+
+    def finish(passed: bool, problem: str | None = None) -> dict:
+        report["passed"] = passed
+        if problem:
+            report["problem"] = problem
+        (out_dir / "pil.json").write_text(json.dumps(report, indent=2) + "\n")
+        return report
+
+    if run.timed_out:
+        return finish(False, f"the PIL image did not finish within {timeout:g} s (killed); "
+                             f"console: {run.console.strip()[-500:]}")
+    if run.returncode != 0:
+        what = PIL_EXIT.get(run.returncode, "unexpected exit status")
+        return finish(False, f"the PIL image exited with status {run.returncode} ({what}); "
+                             f"console: {run.console.strip()[-800:]}")
+
+    outs, kinds, state_names, param_names = controller_declarations(params)
+    got = read_results(out_dir / "results.dgr", outs, state_names, param_names)
+    if tuple(got.output_kinds) != kinds:
+        return finish(False, f"output kinds {got.output_kinds} differ from the model's {kinds}")
+    say(f"running the Python reference ({precision}) ...")
+    ref = run_reference(vectors, precision, params=params)
+    cmp = compare_results(ref, got, step_labeler(vectors))
+    if any("parameter values" in p for p in cmp.problems):
+        cmp.problems.append("the image was built from C generated for another configuration: "
+                            "regenerate it (dynogen codegen --config ... --out DIR) and pass "
+                            "--c-dir DIR")
+    report["equivalence"] = {
+        "bit_identical": cmp.equal, "max_ulp": cmp.max_ulp, "problems": cmp.problems,
+        "values_compared": sum(s.values for s in cmp.signals),
+        "signals_compared": len(cmp.signals),
+        "mismatching_signals": {s.name: s.as_dict() for s in cmp.mismatching()},
+        "summary": cmp.summary(),
+    }
+
+    counts_file = out_dir / "insn_counts.bin"
+    counts = np.fromfile(counts_file, dtype="<u4") if counts_file.exists() else np.zeros(0, "<u4")
+    if counts.size != vectors.n_steps:
+        report["instructions_per_step"] = {"error": f"{counts.size} steps counted, "
+                                                    f"{vectors.n_steps} run"}
+        insn_max = None
+    else:
+        report["instructions_per_step"] = _instruction_stats(counts)
+        report["instructions_per_step"]["per_sequence"] = _sequence_instruction_stats(vectors, counts)
+        insn_max = int(counts.max())
+
+    sizes = code_size(prod.map, precision)
+    report["code_size"] = {
+        "controller": sizes["controller"], "controller_objects": sizes["controller_objects"],
+        "library_text": sizes["library_text"], "library_text_total": sizes["library_text_total"],
+        "source": "linker map of the production image (after --gc-sections)",
+        "production_image": elf_size(prod.elf), "pil_image": elf_size(pil.elf),
+    }
+    su_prod = stack_usage(prod.folder)
+    su_ctrl = [r for r in su_prod if r["object"] in (f"dynogen_ctrl_{precision}.o",
+                                                      f"dynogen_ctrl_params_{precision}.o",
+                                                      "dynogen_math.o")]
+    step_frame = next((r["bytes"] for r in su_ctrl if r["function"] == step_name), None)
+    math_frames = [r["bytes"] for r in su_ctrl
+                   if r["object"] == "dynogen_math.o" and r["function"].endswith(precision)]
+    m = got.metrics
+    report["stack"] = {
+        "measured_step_peak_bytes": m.get("step_stack_peak"),
+        "measured_control_isr_peak_bytes": m.get("isr_stack_peak"),
+        "static_step_bound_bytes": (step_frame + max(math_frames, default=0))
+        if step_frame is not None else None,
+        "stack_region_bytes": m.get("stack_bytes"),
+        "per_function": su_prod,
+        "method": "measured: stack painting; the step replayed over every vector from thread "
+                  "mode (depth below the caller's SP: the step and all it calls), and the "
+                  "control interrupt (exception frame, SysTick_Handler, tick, step) relative to "
+                  "the interrupted main loop. static: .su frame of the step plus the deepest "
+                  "dynogen_math helper (library helpers have no .su)",
+    }
+    report["ram"] = {"instance_bytes": m.get("instance_bytes"), "state_bytes": m.get("state_bytes"),
+                     "params_bytes": m.get("params_bytes")}
+    report["build"] = {"production_warnings": prod.warnings, "pil_warnings": pil.warnings,
+                       "production_messages": prod.output.strip()[-2000:]}
+    timed = precision in tgt.timed_precisions
+    report["targets"] = {
+        "instructions_per_step_max": _target(
+            insn_max, LIMITS["instructions_per_step"], timed,
+            None if timed else "software double precision on the M4F: no target"),
+        "controller_text_bytes": _target(sizes["controller"][".text"],
+                                         LIMITS["controller_text_bytes"]),
+        "step_stack_bytes": _target(m.get("step_stack_peak"), LIMITS["stack_bytes"]),
+        "production_warnings": _target(prod.warnings, LIMITS["production_warnings"]),
+    }
+    report["firmware_metrics"] = m
+    targets_met = all(t["met"] for t in report["targets"].values() if t["applies"])
+    problem = None
+    if not cmp.equal:
+        problem = "not bit-identical to the Python reference:\n" + cmp.summary()
+    elif not targets_met:
+        problem = "targets missed: " + ", ".join(
+            f"{k} {t['value']} > {t['limit']}" for k, t in report["targets"].items()
+            if t["applies"] and not t["met"])
+    return finish(cmp.equal and targets_met, problem)
+
+
+def format_report(report: dict) -> str:
+    """A few lines for the terminal."""
+    lines = [f"PIL {report['target']} ({report['machine']}) {report['precision']}: "
+             f"{report['vectors']['steps']} steps"]
+    eq = report.get("equivalence")
+    if eq:
+        lines.append(f"  equivalence: {eq['summary'].splitlines()[0] if eq['summary'] else ''}")
+    ins = report.get("instructions_per_step")
+    if ins and "min" in ins:
+        lines.append(f"  instructions/step: min {ins['min']}, mean {ins['mean']}, max {ins['max']}")
+    cs = report.get("code_size")
+    if cs:
+        c = cs["controller"]
+        lines.append(f"  controller size: .text {c['.text']} .rodata {c['.rodata']} "
+                     f".data {c['.data']} .bss {c['.bss']} bytes "
+                     f"(+ {cs['library_text_total']} bytes library .text in the image)")
+    st = report.get("stack")
+    if st:
+        lines.append(f"  stack: step {st['measured_step_peak_bytes']} B measured "
+                     f"(static bound {st['static_step_bound_bytes']} B), control ISR path "
+                     f"{st['measured_control_isr_peak_bytes']} B")
+    ram = report.get("ram")
+    if ram:
+        lines.append(f"  RAM: instance {ram['instance_bytes']} B (state {ram['state_bytes']} B, "
+                     f"params {ram['params_bytes']} B)")
+    for name, t in report.get("targets", {}).items():
+        if t["applies"]:
+            lines.append(f"  target {name}: {t['value']} <= {t['limit']}: "
+                         f"{'met' if t['met'] else 'MISSED'}")
+    lines.append("  PASSED" if report.get("passed") else
+                 "  FAILED: " + str(report.get("problem", "")))
+    return "\n".join(lines)

@@ -1,0 +1,132 @@
+"""The emitter on small graphs: literals, select recognition, refused operations, comments."""
+from __future__ import annotations
+
+import math
+import random
+
+import casadi
+import numpy as np
+import pytest
+
+from dynogen.codegen import emit
+from dynogen.codegen.trace import SXOps, TracedFunction
+from dynogen.controller.signals import Signal
+
+
+def _traced(inputs: list[str], outputs: dict, build) -> TracedFunction:
+    """TracedFunction of `build(dict of SX inputs)` with on-the-fly simplification off."""
+    before = casadi.GlobalOptions.getSimplificationOnTheFly()
+    casadi.GlobalOptions.setSimplificationOnTheFly(False)
+    try:
+        vec = casadi.SX.sym("in", len(inputs))
+        values = build({name: vec[i] for i, name in enumerate(inputs)})
+        outs = casadi.vertcat(*[values[name] for name in outputs])
+        fn = casadi.Function("toy", [vec], [outs])
+    finally:
+        casadi.GlobalOptions.setSimplificationOnTheFly(before)
+    in_sig = tuple(Signal(n) for n in inputs)
+    out_sig = tuple(Signal(n, ctype=ct) for n, ct in outputs.items())
+    return TracedFunction("toy", fn, (("in", in_sig),), (("out", out_sig),))
+
+
+def _body(tf, precision="f64", **kw) -> str:
+    return "\n".join(emit.emit_function(tf, precision, **kw).lines)
+
+
+def test_f64_literals_round_trip():
+    rng = random.Random(5)
+    values = [0.0, -0.0, 1.0, 0.1, 1e-5, 5e-324, 2.2250738585072014e-308, 1.7976931348623157e308,
+              123456789012345678.0, 2.0 ** 52 + 1]
+    values += [rng.uniform(-1e3, 1e3) for _ in range(200)]
+    values += [math.ldexp(rng.random(), rng.randrange(-1070, 1020)) for _ in range(200)]
+    for v in values:
+        text = emit.c_literal(v, "f64")
+        assert "." in text, text
+        assert float(text) == v and math.copysign(1, float(text)) == math.copysign(1, v), text
+
+
+def test_f32_literals_are_float32_and_typed():
+    rng = random.Random(6)
+    for _ in range(300):
+        v = float(np.float32(math.ldexp(rng.random(), rng.randrange(-140, 120))))
+        text = emit.c_literal(v, "f32")
+        assert text.endswith("f") and "." in text
+        assert float(np.float32(text[:-1])) == v, text
+    assert emit.c_literal(0.5, "f32") == "0.5f"
+    with pytest.raises(emit.CodegenError, match="not a float32"):
+        emit.c_literal(0.1, "f32")
+
+
+def test_special_literals():
+    assert emit.c_literal(math.inf, "f64") == "((float64_t)INFINITY)"
+    assert emit.c_literal(-math.inf, "f32") == "(-(float32_t)INFINITY)"
+    with pytest.raises(emit.CodegenError, match="NaN"):
+        emit.c_literal(math.nan, "f64")
+
+
+def test_if_else_becomes_a_select_with_fixed_operand_order():
+    ops = SXOps("f64")
+    tf = _traced(["x", "y"], {"lo": "real", "hi": "real", "z": "real"},
+                 lambda v: {"lo": ops.fmin(v["x"], v["y"]), "hi": ops.fmax(v["x"], v["y"]),
+                            "z": ops.where(v["x"] < v["y"], v["x"], ops.const(0.0))})
+    em = emit.emit_function(tf, "f64")
+    body = "\n".join(em.lines)
+    assert em.selects_fused == 3
+    assert "dynogen_sel_f64(c1, in_x, in_y)" in body           # fmin: x < y ? x : y
+    assert "dynogen_sel_f64(c" in body and "in_y, in_x)" not in body.split("fmax")[0]
+    assert "?" not in body and "IF_ELSE" not in body
+    assert em.local_helpers == ["sel"]
+    for line in em.lines:      # single-assignment typed locals
+        if "=" in line and not line.strip().startswith(("/*", "out->")):
+            assert line.strip().startswith(("const float64_t ", "const bool "))
+
+
+def test_duplicate_operations_are_computed_once():
+    tf = _traced(["a", "b"], {"s": "real"}, lambda v: {"s": v["a"] * v["b"] + v["a"] * v["b"]})
+    em = emit.emit_function(tf, "f64")
+    assert em.op_counts == {"add": 1, "mul": 1}
+
+
+def test_dead_code_is_removed():
+    def build(v):
+        unused = v["a"] / v["b"]          # noqa: F841  (never reaches an output)
+        return {"s": v["a"] + v["b"]}
+    tf = _traced(["a", "b"], {"s": "real"}, build)
+    assert emit.emit_function(tf, "f64").op_counts == {"add": 1}
+
+
+def test_integer_output_is_computed_in_uint32():
+    ops = SXOps("f32")
+
+    def build(v):
+        flag = ops.where(v["x"] > ops.const(0.0), ops.const(4.0), ops.const(0.0))
+        return {"status": flag + ops.where(v["x"] < ops.const(-1.0), ops.const(1.0), ops.const(0.0))}
+    tf = _traced(["x"], {"status": "uint32"}, build)
+    body = _body(tf, "f32", integer_names={"status": {4: "FOUR"}})
+    assert "const uint32_t" in body and "dynogen_selu_f32(c" in body and "FOUR, 0u)" in body
+    assert "out->status = u" in body and "(uint32_t)" not in body
+
+
+def test_unsupported_operations_are_refused_with_their_name():
+    for fn, name in ((casadi.sin, "OP_SIN"), (casadi.sqrt, "OP_SQRT"), (casadi.exp, "OP_EXP"),
+                     (casadi.fabs, "OP_FABS")):
+        tf = _traced(["x"], {"y": "real"}, lambda v, fn=fn: {"y": fn(v["x"])})
+        with pytest.raises(emit.CodegenError, match=name):
+            emit.emit_function(tf, "f64")
+    tf = _traced(["x"], {"y": "real"}, lambda v: {"y": 3.0 ** v["x"]})
+    with pytest.raises(emit.CodegenError, match="OP_POW"):
+        emit.emit_function(tf, "f64")
+
+
+def test_floor_and_pow2_use_the_portable_helpers():
+    ops = SXOps("f32")
+    tf = _traced(["x"], {"y": "real"}, lambda v: {"y": ops.pow2i(ops.floor(v["x"]))})
+    em = emit.emit_function(tf, "f32")
+    assert em.helpers == ["dynogen_floor_f32", "dynogen_pow2i_f32"]
+
+
+def test_comment_text_is_safe_inside_a_c_comment():
+    text = emit.c_comment_text("a */ b /* c // d ??= e \u00e9")
+    assert "*/" not in text and "/*" not in text and "//" not in text and "??" not in text
+    assert text.isascii()
+    assert emit.equations("# (25)-(29) and (32), not (100)") == ["(25)-(29)", "(32)"]

@@ -1,0 +1,178 @@
+"""The emitted C (built on the host, called with cffi) against the float references and
+against CasADi's own C code generator run on the same traced Function.
+
+Policy (DESIGN.md): the emitted C equals the Python reference bit for bit, zero signs
+and all, f64 against plain floats and f32 against numpy.float32 op by op. CasADi's C
+evaluates if_else as IF_ELSE_ZERO(c, a) + IF_ELSE_ZERO(!c, b), so it must equal the
+reference evaluated with that blend (`BlendOps`) bit for bit, and it may differ from our
+C only by +0.0/-0.0 where the plain and blend references differ (a `where` selected
+-0.0); nowhere else. Both counts are printed.
+"""
+from __future__ import annotations
+
+import math
+import random
+from pathlib import Path
+
+import casadi
+import numpy as np
+import pytest
+
+from dynogen.codegen import compilers, generate, harness, reference as R, trace
+from dynogen.config import load_config
+from dynogen.controller import snpi_rbf
+from dynogen.controller.signals import element_names, flatten
+from dynogen.ops import float_ops
+
+CFG = load_config()
+M, N = CFG.controller.rbf_nodes, CFG.controller.rbf_inputs
+PARAMS = snpi_rbf.params_from_config(CFG)
+ST, IN, OUT, PAR = R.signals(M, N)
+NAMES = list(element_names(ST)) + list(element_names(OUT))
+COUNT = {"f64": 3000, "f32": 1200}
+
+
+@pytest.fixture(scope="module")
+def gen_dir(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("generated")
+    generate.write_files(generate.generate(CFG).files, out)
+    return out
+
+
+@pytest.fixture(scope="module")
+def ours(gen_dir, tmp_path_factory):
+    build = tmp_path_factory.mktemp("build")
+    return {p: harness.GeneratedController.build(p, gen_dir, build, M, N) for p in ("f64", "f32")}
+
+
+@pytest.fixture(scope="module")
+def casadi_c(tmp_path_factory):
+    build = tmp_path_factory.mktemp("casadi")
+    return {p: harness.CasadiC.build(trace.trace_controller(CFG, p).step.function, p, build / p)
+            for p in ("f64", "f32")}
+
+
+def _params_flat(precision):
+    return [float(v) for v in flatten(PAR, snpi_rbf.params_in(PARAMS, float_ops(precision)))]
+
+
+@pytest.mark.parametrize("precision", ["f64", "f32"])
+def test_default_parameters_and_init_reset(ours, precision):
+    ctl = ours[precision]
+    assert [R.bits(v, precision) for v in ctl.params_flat()] == \
+        [R.bits(v, precision) for v in _params_flat(precision)]
+    ops = float_ops(precision)
+    expected = flatten(ST, snpi_rbf.initial_state(snpi_rbf.params_in(PARAMS, ops), ops))
+    state = ctl.init()
+    assert [R.bits(v, precision) for v in state] == [R.bits(v, precision) for v in expected]
+    ctl.step(R.test_vectors(PARAMS, M, N, 60, precision=precision)[-1][0], [10.0, 0.0, 9.0, 100.0, 1.0])
+    assert ctl.reset() == state
+
+
+@pytest.mark.parametrize("precision", ["f64", "f32"])
+def test_emitted_c_equals_reference_and_casadi_c(ours, casadi_c, precision):
+    ops = float_ops(precision)
+    pflat = _params_flat(precision)
+    c_vs_ref, cas_vs_blend, cas_vs_c = R.Comparison(), R.Comparison(), R.Comparison()
+    with np.errstate(all="ignore"):
+        for case, (s, u) in enumerate(R.test_vectors(PARAMS, M, N, COUNT[precision], seed=7,
+                                                     precision=precision)):
+            plain = R.reference_step(s, u, PARAMS, M, N, ops)
+            blend = R.reference_step(s, u, PARAMS, M, N, R.BLEND[precision])
+            mask = R.zero_sign_mask(plain, blend, precision)
+            got = ours[precision].step(s, u)
+            cg = casadi_c[precision].eval([s, u, pflat])
+            cg = cg[0] + cg[1]
+            R.compare(got, plain, precision, case, NAMES, result=c_vs_ref)
+            R.compare(cg, blend, precision, case, NAMES, result=cas_vs_blend)
+            R.compare(cg, got, precision, case, NAMES, mask, result=cas_vs_c)
+    assert not c_vs_ref.mismatches, c_vs_ref.mismatches[:10]
+    assert not cas_vs_blend.mismatches, cas_vs_blend.mismatches[:10]
+    assert not cas_vs_c.mismatches, cas_vs_c.mismatches[:10]
+    print(f"\n{precision}: emitted C vs reference {c_vs_ref.exact} elements 0 ULP; CasADi C vs "
+          f"emitted C {cas_vs_c.exact} 0 ULP + {cas_vs_c.zero_sign_allowed} +0/-0 (CasADi's "
+          "if_else blend of a selected -0.0)")
+
+
+@pytest.mark.parametrize("precision,steps", [("f64", 600), ("f32", 200)])
+def test_emitted_c_closed_loop_in_place(ours, precision, steps):
+    """Many steps with the state kept inside the C instance (in-place update), fed back
+    through a small inertia plant, against the reference carrying its own state."""
+    ops = float_ops(precision)
+    ctl = ours[precision]
+    ctl.init()
+    p = snpi_rbf.params_in(PARAMS, ops)
+    state = snpi_rbf.initial_state(p, ops)
+    c = ops.const
+    omega, rng = c(0.0), random.Random(3)
+    for k in range(steps):
+        ref_w = c(50.0 * math.sin(k * 0.01) + (20.0 if k > steps // 2 else 0.0))
+        inputs = {"omega_ref": ref_w, "domega_ref": c(rng.uniform(-50, 50)), "omega_meas": omega,
+                  "fx_max": c(3000.0), "enable": c(0.0 if k % 97 == 96 else 1.0)}
+        state, out = snpi_rbf.step(state, inputs, p, ops)
+        got = ctl.step_in_place([float(inputs[s.name]) for s in IN])
+        expected = flatten(ST, state) + flatten(OUT, out)
+        cmp = R.compare(got, expected, precision, k, NAMES)
+        assert not cmp.mismatches, cmp.mismatches[:5]
+        omega = omega + c(0.0005) * out["torque_cmd"] / c(0.084)
+
+
+def test_simplified_trace_is_caught(tmp_path):
+    """Negative control: C emitted from a graph built with CasADi's on-the-fly
+    simplification differs from the reference. CasADi rewrites (-a) - b into -(a + b)
+    (adhesion_limit.torque_band, lo_adh), which flips the sign of an exact zero; the
+    tracer turns that simplification off."""
+    saved = casadi.GlobalOptions.setSimplificationOnTheFly
+    casadi.GlobalOptions.setSimplificationOnTheFly = staticmethod(lambda flag: None)
+    try:
+        files = generate.generate(CFG, ("f64",)).files
+    finally:
+        casadi.GlobalOptions.setSimplificationOnTheFly = saved
+    generate.write_files(files, tmp_path / "gen")
+    ctl = harness.GeneratedController.build("f64", tmp_path / "gen", tmp_path / "b", M, N)
+    cmp = R.Comparison()
+    for case, (s, u) in enumerate(R.test_vectors(PARAMS, M, N, 100, seed=7)):
+        R.compare(ctl.step(s, u), R.reference_step(s, u, PARAMS, M, N, float_ops("f64")), "f64",
+                  case, NAMES, result=cmp)
+    assert {name for _, name, _, _ in cmp.mismatches} >= {"torque_cmd", "u_prev"}
+
+
+# -- the hand-written helpers against their Python twins ---------------------------------
+@pytest.fixture(scope="module")
+def math_lib(tmp_path_factory):
+    import cffi
+    out = tmp_path_factory.mktemp("math")
+    lib = compilers.build_shared([compilers.C_SRC / "dynogen_math.c"], out / "libdynogen_math.so",
+                                 compilers.include_flags())
+    ffi = cffi.FFI()
+    ffi.cdef("double dynogen_floor_f64(double); float dynogen_floor_f32(float);"
+             "double dynogen_pow2i_f64(double); float dynogen_pow2i_f32(float);")
+    return ffi.dlopen(str(lib))
+
+
+def test_floor_matches_math_floor(math_lib):
+    rng = random.Random(9)
+    xs = [0.0, -0.0, 0.5, -0.5, 1.0, -1.0, 1.5, -1.5, 2.0 ** 31 - 1, -(2.0 ** 31) + 0.5,
+          math.nextafter(1.0, 0.0), -math.nextafter(1.0, 0.0), 5e-324, -5e-324, 2.0 ** 30 + 0.5,
+          -(2.0 ** 30) - 0.25]
+    xs += [rng.uniform(-1100.0, 1100.0) for _ in range(5000)]
+    xs += [rng.uniform(-2.0 ** 31 + 1, 2.0 ** 31 - 1) for _ in range(2000)]
+    for x in xs:
+        assert R.bits(math_lib.dynogen_floor_f64(x), "f64") == R.bits(float(math.floor(x)), "f64"), x
+        x32 = float(np.float32(x))
+        if abs(x32) < 2.0 ** 31:
+            assert R.bits(math_lib.dynogen_floor_f32(x32), "f32") == \
+                R.bits(np.float32(math.floor(x32)), "f32"), x32
+
+
+def test_pow2i_matches_ldexp_on_its_domain(math_lib):
+    for k in range(-1022, 1024):
+        assert math_lib.dynogen_pow2i_f64(float(k)) == math.ldexp(1.0, k), k
+    for k in range(-126, 128):
+        assert math_lib.dynogen_pow2i_f32(float(k)) == float(np.float32(math.ldexp(1.0, k))), k
+    assert R.bits(math_lib.dynogen_pow2i_f64(-0.0), "f64") == R.bits(1.0, "f64")
+    # documented clamps outside the domain
+    assert math_lib.dynogen_pow2i_f64(5000.0) == math.ldexp(1.0, 1023)
+    assert math_lib.dynogen_pow2i_f64(-5000.0) == math.ldexp(1.0, -1024)
+    assert math_lib.dynogen_pow2i_f32(500.0) == math.ldexp(1.0, 127)
+    assert math_lib.dynogen_pow2i_f32(-500.0) == math.ldexp(1.0, -128)
