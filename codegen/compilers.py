@@ -194,6 +194,8 @@ def check_linked(target: Target, objects: Sequence[Path], roots: Sequence[str],
     for line in text.splitlines():
         parts = line.split()
         if len(parts) == 3 and re.fullmatch(r"[0-9a-fA-F]+", parts[0]):
+            if parts[1].endswith("_NONE"):      # null relocation left by --gc-sections
+                continue
             sym = re.split(r"[+-]0x", parts[2])[0]
             if not sym.startswith("."):
                 referenced.add(sym)

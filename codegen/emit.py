@@ -9,11 +9,19 @@ slots CasADi reuses. The emitter
    and turns it into a real select `c ? a : b` (the sum turns -0.0 into +0.0, the
    select does not, as the float reference does not);
 3. types every value as a condition (`bool`) or a real (`float64_t`/`float32_t`);
-4. removes dead code and orders the statements by the model-source line that produced
-   them (a topological order), so blocks can carry the line and the paper's equations;
-5. prints one single-assignment `const` local per operation, constants exact with
+4. removes dead code; when the next state is held under one condition
+   (`where_tree(run, new, s)`), splits the body into the common part and
+   `if (run) { ... } else { ... }`, each branch the graph specialised on the condition
+   (`hold_condition`, `specialise`): a held state element is not stored;
+5. orders the statements of each block to keep few values live (`pressure_schedule`:
+   model-source order, each statement as late as it is needed, inputs read at their
+   first use, state stored as soon as computed), so blocks still carry the source line
+   and the paper's equations;
+6. prints one single-assignment `const` local per operation, constants exact with
    round-trip digits (float32-rounded with an `f` suffix in f32).
-Only + - * /, comparisons, logic, selects and two exact helpers from c_src/dynogen_math.c
+Every real operation keeps its operands through all of this, so the results are the
+reference's, bit for bit.
+Only + - * /, comparisons, logic, selects and two exact helpers from c_src/dynogen_math.h
 (OP_FLOOR and OP_POW with constant base 2) are accepted; any other operation (it would
 need libm) is an error naming the operation.
 """
@@ -324,6 +332,295 @@ def live_order(ssa: SSA) -> list[int]:
     return ops
 
 
+def _postorder(nodes: list[Node], roots, visit_args=True) -> list[int]:
+    """Nodes reachable from `roots`, every node after its operands (iterative DFS)."""
+    out: list[int] = []
+    seen: set[int] = set()
+    for root in roots:
+        if root in seen:
+            continue
+        stack = [(root, False)]
+        while stack:
+            i, expanded = stack.pop()
+            if expanded:
+                out.append(i)
+                continue
+            if i in seen:
+                continue
+            seen.add(i)
+            stack.append((i, True))
+            for a in reversed(nodes[i].args):
+                if a not in seen:
+                    stack.append((a, False))
+    return out
+
+
+def reachable(nodes: list[Node], roots) -> set[int]:
+    return set(_postorder(nodes, roots))
+
+
+def schedule(nodes: list[Node], roots) -> list[int]:
+    """Operation nodes reachable from `roots` in statement order.
+
+    The order is that of the model source (source line of discovery, then instruction
+    index), so blocks carry the line and the paper's equations; a node is moved down
+    only as far as needed to follow its operands (a topological order).
+    """
+    live = [i for i in reachable(nodes, roots) if nodes[i].op not in ("input", "const")]
+
+    def key(i: int) -> tuple[int, int, int]:
+        o = nodes[i].origin
+        return (o.seq if o else 0, nodes[i].index, i)
+    live.sort(key=key)
+    placed: set[int] = set()
+    order: list[int] = []
+    for i in live:
+        for j in _postorder(nodes, [i]):
+            if j not in placed and nodes[j].op not in ("input", "const"):
+                placed.add(j)
+                order.append(j)
+    return order
+
+
+def hold_condition(ssa: SSA, ins, outs) -> tuple[int, int, int] | None:
+    """The condition under which the function updates its state, if it has one.
+
+    A next-state element of the form `c ? new : old`, `old` the same element of the
+    input state (how `ops.where_tree(run, new, s)` holds the state), votes for `c`; the
+    condition with the most votes (at least two) is returned with the indices of the
+    state input and output, as (node id, input index, output index), else None.
+    """
+    state_in = [k for k, (role, _e, _s) in enumerate(ins) if role == "state"]
+    state_out = [k for k, (role, _e, _s) in enumerate(outs) if role == "state"]
+    if len(state_in) != 1 or len(state_out) != 1:
+        return None
+    si, so = state_in[0], state_out[0]
+    if ins[si][1] != outs[so][1]:
+        return None
+    votes: Counter = Counter()
+    for e in range(len(outs[so][1])):
+        node = ssa.nodes[ssa.outputs[(so, e)]]
+        if node.op == "select" and node.kind == "real":
+            c, _new, old = node.args
+            if ssa.nodes[old].op == "input" and ssa.nodes[old].ref == (si, e):
+                votes[c] += 1
+    if not votes:
+        return None
+    cond, n = votes.most_common(1)[0]
+    return (cond, si, so) if n >= 2 else None
+
+
+def specialise(ssa: SSA, cond: int, value: bool) -> dict[int, int]:
+    """The graph under the assumption `cond == value`, as a map old node -> new node.
+
+    Only conditions and selects are simplified: `cond` becomes a constant (and so do
+    the conditions it implies: both operands of a true `&&` or of a false `||`), a select on
+    a constant condition becomes its chosen operand, `x && false`, `x || true`,
+    `x && true`, `!constant` and `c ? x : x` fold, and unsigned integer sums with a
+    constant zero (the status word) fold. A real operation is never folded or
+    rewritten: it is rebuilt with the same (possibly renamed) operands, whose values
+    are unchanged, so every real result is bit for bit the one of the original graph
+    on the inputs where `cond == value` holds.
+    """
+    nodes = ssa.nodes
+    table: dict[tuple, int] = {}
+    memo: dict[int, int] = {}
+
+    def const(kind: str, v: int) -> int:
+        for k, node in enumerate(nodes):        # reuse an existing (e.g. named) constant
+            if node.op == "const" and node.kind == kind and node.value == float(v):
+                return k
+        text = {"bool": "true" if v else "false", "uint": f"{v}u"}[kind]
+        nodes.append(Node("const", value=float(v), kind=kind, text=text, index=-1))
+        return len(nodes) - 1
+
+    def const_value(i: int, kind: str) -> int | None:
+        node = nodes[i]
+        if node.op == "const" and node.kind == kind:
+            return int(node.value)
+        return None
+
+    def fold(node: Node, args: tuple[int, ...]) -> int | None:
+        if node.op == "select":
+            c, a, b = args
+            cv = const_value(c, "bool")
+            if cv is not None:
+                return a if cv else b
+            if a == b:
+                return a
+            if node.kind == "bool" and const_value(a, "bool") == 1 and const_value(b, "bool") == 0:
+                return c
+        elif node.op == "logic":
+            a, b = args
+            av, bv = const_value(a, "bool"), const_value(b, "bool")
+            absorbing = 0 if node.sym == "&&" else 1
+            if absorbing in (av, bv):
+                return const("bool", absorbing)
+            if av is not None:
+                return b
+            if bv is not None:
+                return a
+        elif node.op == "not":
+            av = const_value(args[0], "bool")
+            if av is not None:
+                return const("bool", 1 - av)
+        elif node.op == "bin" and node.kind == "uint" and node.sym == "+":
+            a, b = args
+            av, bv = const_value(a, "uint"), const_value(b, "uint")
+            if av is not None and bv is not None:
+                return const("uint", av + bv)
+            if av == 0:
+                return b
+            if bv == 0:
+                return a
+        return None
+
+    # what else the assumption implies: a && b true -> both true, a || b false -> both
+    # false, !a -> a the other way
+    facts: dict[int, bool] = {}
+    todo = [(cond, value)]
+    while todo:
+        i, v = todo.pop()
+        if i in facts:
+            continue
+        facts[i] = v
+        node = nodes[i]
+        if node.op == "logic" and v == (node.sym == "&&"):
+            todo.extend((a, v) for a in node.args)
+        elif node.op == "not":
+            todo.append((node.args[0], not v))
+
+    for i in _postorder(nodes, list(ssa.outputs.values())):
+        node = nodes[i]
+        if i in facts:
+            memo[i] = const("bool", int(facts[i]))
+            continue
+        if node.op in ("input", "const"):
+            memo[i] = i
+            continue
+        args = tuple(memo[a] for a in node.args)
+        r = fold(node, args)
+        if r is None:
+            if args == node.args:
+                r = i
+            else:
+                key = (node.op, node.sym, node.kind, args)
+                if key not in table:
+                    nodes.append(Node(node.op, args, sym=node.sym, index=node.index,
+                                      origin=node.origin, kind=node.kind))
+                    table[key] = len(nodes) - 1
+                r = table[key]
+        memo[i] = r
+    return memo
+
+
+def _source_key(nodes: list[Node], i: int) -> tuple[int, int, int]:
+    o = nodes[i].origin
+    return (o.seq if o else 0, nodes[i].index, i)
+
+
+def pressure_schedule(nodes: list[Node], ops, stores, live_out: set[int],
+                      loaded: set[int]) -> list[tuple[str, object]]:
+    """Order of the statements of one block that keeps few values live at a time.
+
+    `ops` are the operation nodes of the block, `stores` (key, value node, nodes that
+    must be read before) its stores, `live_out` the values used after the block and
+    `loaded` the inputs already read. A greedy list scheduler: of the statements whose
+    operands are computed, the one that adds the fewest live values (its result, minus
+    the operands it uses for the last time, plus inputs it reads first and needs again)
+    comes next, ties in model-source order; a store comes as soon as its value is
+    computed and the state element it overwrites has been read (an input is read into a
+    local at its first use). Reordering independent operations does not change any
+    result: every operation keeps its operands. Returns events ("op", node) and
+    ("store", key).
+    """
+    opset = set(ops)
+    loaded = set(loaded)
+    remaining: Counter = Counter()          # users not yet emitted (ops and stores)
+    consumers: dict[int, list[int]] = {}
+    waiting: dict[int, int] = {}
+    for i in opset:
+        args = set(nodes[i].args)
+        waiting[i] = sum(1 for a in args if a in opset)
+        for a in args:
+            remaining[a] += 1
+            consumers.setdefault(a, []).append(i)
+    for _k, v, _after in stores:
+        remaining[v] += 1
+    done: set[int] = set()
+    ready = {i for i in opset if waiting[i] == 0}
+    pending = list(stores)
+    events: list[tuple[str, object]] = []
+
+    def available(v: int) -> bool:
+        return v not in opset or v in done
+
+    def read_done(x: int) -> bool:          # input x read, or nobody left to read it
+        return x in loaded or remaining[x] == 0
+
+    def use(v: int) -> None:
+        remaining[v] -= 1
+        if nodes[v].op == "input":
+            loaded.add(v)
+
+    def flush() -> None:
+        progress = True
+        while progress:
+            progress = False
+            for entry in list(pending):
+                key, v, after = entry
+                if available(v) and all(read_done(x) for x in after if x != v):
+                    pending.remove(entry)
+                    use(v)
+                    events.append(("store", key))
+                    progress = True
+
+    def score(i: int) -> int:
+        s = 1
+        for a in set(nodes[i].args):
+            if nodes[a].op == "const":
+                continue
+            last = remaining[a] == 1 and a not in live_out
+            if nodes[a].op == "input" and a not in loaded:
+                s += 0 if last else 1
+            elif last:
+                s -= 1
+        return s
+
+    # as-late-as-possible rank in model-source order: a statement ranks with the
+    # earliest of its users (a store with its value), so it waits until it is needed
+    rank: dict[int, tuple] = {}
+    users: dict[int, list] = {}
+    for key, v, _after in stores:
+        if v in opset:
+            users.setdefault(v, []).append(_source_key(nodes, v))
+    topo = [i for i in _postorder(nodes, sorted(opset)) if i in opset]
+    for i in reversed(topo):
+        mine = users.get(i, [])
+        rank[i] = min(mine) if mine else _source_key(nodes, i)
+        for a in set(nodes[i].args):
+            if a in opset:
+                users.setdefault(a, []).append(rank[i])
+
+    flush()
+    while ready:
+        # first what frees or keeps the number of live values, then the next needed
+        i = min(ready, key=lambda j: (score(j) > 0, rank[j], _source_key(nodes, j)))
+        ready.remove(i)
+        done.add(i)
+        for a in set(nodes[i].args):
+            use(a)
+        events.append(("op", i))
+        for u in consumers.get(i, ()):
+            waiting[u] -= 1
+            if waiting[u] == 0:
+                ready.add(u)
+        flush()
+    if pending or len(done) != len(opset):     # pragma: no cover - cannot happen
+        raise CodegenError("internal error: statements left unscheduled")
+    return events
+
+
 # --------------------------------------------------------------------------------------
 # comments from the model source
 # --------------------------------------------------------------------------------------
@@ -472,6 +769,14 @@ def emit_function(tf: TracedFunction, precision: str, indent: str = "    ",
 
     `integer_names` maps an integer (uint32) output signal to names of its constants,
     e.g. {"status": {1: "DYNOGEN_STATUS_TUNING_LOCKED", ...}}.
+
+    Inputs, state and parameters are read into `const` locals just before their first
+    use. When the next state is held under a condition (`ops.where_tree(run, new, s)`,
+    see `hold_condition`), the body is split on it: the statements both cases need,
+    then `if (run) { ... } else { ... }` with, in each branch, the statements only that
+    case needs (the graph specialised on the condition, `specialise`) and its stores; a
+    held state element is not stored at all. Outputs equal in both cases are stored
+    after the branches.
     """
     ctype = CTYPE[precision]
     fn = tf.function
@@ -488,19 +793,21 @@ def emit_function(tf: TracedFunction, precision: str, indent: str = "    ",
                 names_ = (integer_names or {}).get(sig.name, {})
                 n_int += integer_outputs(ssa, {(o, pos + e) for e in range(sig.size)}, names_)
             pos += sig.size
-    order = live_order(ssa)
     nodes = ssa.nodes
+    hold = hold_condition(ssa, ins, outs)
 
     names: dict[int, str] = {}
     uses_inf = False
     helpers: set[str] = set()
     local: set[str] = set()
+    counts: Counter = Counter()
+    serial = 0
 
     def operand(i: int) -> str:
         nonlocal uses_inf
         node = nodes[i]
         if node.op == "const":
-            if node.kind == "uint":
+            if node.kind in ("uint", "bool"):
                 return node.text
             text = c_literal(node.value, precision)
             uses_inf = uses_inf or "INFINITY" in text
@@ -511,35 +818,12 @@ def emit_function(tf: TracedFunction, precision: str, indent: str = "    ",
         local.add(kind)
         return f"{helper_name(kind, precision)}({', '.join(args)})"
 
-    lines: list[str] = []
-    used_inputs = sorted({a for i in order for a in nodes[i].args if nodes[a].op == "input"}
-                         | {i for i in ssa.outputs.values() if nodes[i].op == "input"},
-                         key=lambda i: nodes[i].ref)
-    if used_inputs:
-        lines.append(f"{indent}/* inputs, state and parameters read by this function */")
-    for i in used_inputs:
-        role, elems, _ = ins[nodes[i].ref[0]]
-        elem = elems[nodes[i].ref[1]]
-        names[i] = LOCAL_PREFIX[role] + _c_ident(elem)
-        lines.append(f"{indent}const {ctype} {names[i]} = {ACCESS[role]}{elem};")
-
-    counts: Counter = Counter()
-    last_stack = None
-    serial = 0
-    for i in order:
+    def statement(i: int) -> str:
+        nonlocal serial
         node = nodes[i]
-        stack = node.origin.stack if node.origin else None
-        if stack != last_stack or i == order[0]:
-            comments = origin_comments(last_stack, stack)
-            last_stack = stack
-            if comments and not comments[0].startswith(">"):
-                lines.append("")
-            for text in comments:
-                lines.append(f"{indent}/* {text} */")
         serial += 1
         name, typ = {"bool": (f"c{serial}", "bool"), "uint": (f"u{serial}", "uint32_t"),
                      "real": (f"t{serial}", ctype)}[node.kind]
-        names[i] = name
         a = [operand(x) for x in node.args]
         if node.op == "bin":
             expr = f"{a[0]} {node.sym} {a[1]}"
@@ -560,32 +844,187 @@ def emit_function(tf: TracedFunction, precision: str, indent: str = "    ",
             expr = call({"real": "sel", "uint": "selu", "bool": "selc"}[node.kind], a)
             counts["select"] += 1
         elif node.op in ("floor", "pow2i"):
-            helper = f"dynogen_{node.op}_{precision}"
+            helper = f"dynogen_{node.op}_inline_{precision}"
             helpers.add(helper)
             expr = f"{helper}({a[0]})"
             counts[node.op] += 1
         else:     # pragma: no cover - every kind is handled above
             raise CodegenError(f"internal error: node kind {node.op}")
-        lines.append(f"{indent}const {typ} {name} = {expr};")
+        names[i] = name
+        return f"const {typ} {name} = {expr};"
 
-    # stores, grouped by signal
+    def store_lines(keys, values: dict[tuple[int, int], int], pad: str, title: str) -> list[str]:
+        """Stores of the output elements `keys` (in signal order), a comment per signal."""
+        wanted = set(keys)
+        out: list[str] = []
+        for o, (role, elems, sigs) in enumerate(outs):
+            pos, head = 0, False
+            for sig in sigs:
+                chosen = [e for e in range(sig.size) if (o, pos + e) in wanted]
+                if chosen and not head:
+                    out.append(f"{pad}/* {title(role)} */")
+                    head = True
+                if chosen:
+                    note = c_comment_text(f"{sig.name}: {sig.doc}" if sig.doc else sig.name)
+                    out.append(f"{pad}/* {note} */")
+                for e in chosen:
+                    elem = elems[pos + e]
+                    vid = values[(o, pos + e)]
+                    value = operand(vid)
+                    if sig.ctype == "uint32" and nodes[vid].kind != "uint":
+                        value = f"(uint32_t){value}"
+                    elif sig.ctype != "uint32" and nodes[vid].kind != "real":
+                        raise CodegenError(f"output {elem} is not real-valued")
+                    out.append(f"{pad}{ACCESS[role]}{elem} = {value};")
+                pos += sig.size
+        return out
+
+    input_node = {node.ref: k for k, node in enumerate(nodes) if node.op == "input"}
+    in_nodes = {k for k, node in enumerate(nodes)
+                if node.op == "input" and ins[node.ref[0]][0] not in ("state", "params")}
+    signal_of: dict[tuple[int, int], tuple[str, object]] = {}
     for o, (role, elems, sigs) in enumerate(outs):
-        lines.append("")
-        lines.append(f"{indent}/* {'next state' if role == 'state' else 'outputs'} */")
         pos = 0
         for sig in sigs:
-            note = c_comment_text(f"{sig.name}: {sig.doc}" if sig.doc else sig.name)
-            lines.append(f"{indent}/* {note} */")
             for e in range(sig.size):
-                elem = elems[pos + e]
-                vid = ssa.outputs[(o, pos + e)]
-                value = operand(vid)
-                if sig.ctype == "uint32" and nodes[vid].kind != "uint":
-                    value = f"(uint32_t){value}"
-                elif sig.ctype != "uint32" and nodes[vid].kind != "real":
-                    raise CodegenError(f"output {elem} is not real-valued")
-                lines.append(f"{indent}{ACCESS[role]}{elem} = {value};")
+                signal_of[(o, pos + e)] = (role, sig)
             pos += sig.size
+
+    def old_value(key: tuple[int, int]) -> int | None:
+        """Input node of the element an output overwrites (a state element), if read."""
+        role, elems, _sigs = outs[key[0]]
+        for k, (r, e_in, _s) in enumerate(ins):
+            if r == role and e_in == elems:
+                return input_node.get((k, key[1]))
+        return None
+
+    def block(ops: list[int], pad: str, loaded: set[int], keys, values, live_out: set[int],
+              tail_values=()) -> list[str]:
+        """Statements of `ops` and the stores of `keys` that are not outputs, scheduled by
+        `pressure_schedule`; each input is read into a local just before its first use."""
+        out: list[str] = []
+        last_stack = None
+        last_signal = None
+        first = True
+
+        def load(i: int) -> None:
+            if nodes[i].op != "input" or i in loaded:
+                return
+            role, elems, _ = ins[nodes[i].ref[0]]
+            elem = elems[nodes[i].ref[1]]
+            names[i] = LOCAL_PREFIX[role] + _c_ident(elem)
+            out.append(f"{pad}const {ctype} {names[i]} = {ACCESS[role]}{elem};")
+            loaded.add(i)
+
+        stores = []
+        for key in keys:
+            after = set(in_nodes)
+            old = old_value(key)
+            if old is not None:
+                after.add(old)
+            stores.append((key, values[key], after))
+        for kind, what in pressure_schedule(nodes, ops, stores, live_out, loaded):
+            if kind == "store":
+                key = what
+                role, sig = signal_of[key]
+                elem = outs[key[0]][1][key[1]]
+                if (key[0], sig.name) != last_signal:
+                    note = c_comment_text(f"{sig.name}: {sig.doc}" if sig.doc else sig.name)
+                    out.append(f"{pad}/* {title(role)}: {note} */")
+                    last_signal = (key[0], sig.name)
+                    last_stack = None
+                vid = values[key]
+                load(vid)
+                if nodes[vid].kind != "real":
+                    raise CodegenError(f"state element {elem} is not real-valued")
+                out.append(f"{pad}{ACCESS[role]}{elem} = {operand(vid)};")
+                continue
+            i = what
+            node = nodes[i]
+            stack = node.origin.stack if node.origin else None
+            if stack != last_stack or first:
+                comments = origin_comments(last_stack, stack)
+                last_stack = stack
+                last_signal = None
+                if comments and not comments[0].startswith(">") and not first:
+                    out.append("")
+                for text in comments:
+                    out.append(f"{pad}/* {text} */")
+                first = False
+            for a in node.args:
+                load(a)
+            out.append(pad + statement(i))
+        pending = [v for v in tail_values if nodes[v].op == "input" and v not in loaded]
+        if pending:
+            if out:
+                out.append("")
+            out.append(f"{pad}/* inputs, state and parameters stored unchanged */")
+            for v in pending:
+                load(v)
+        return out
+
+    def title(role: str) -> str:
+        return "next state" if role == "state" else "outputs"
+
+    lines: list[str] = []
+    keys = sorted(ssa.outputs)
+
+    def is_early(key) -> bool:          # stored as soon as computed (not an output)
+        return outs[key[0]][0] != "out"
+
+    if hold is None:
+        roots = [ssa.outputs[k] for k in keys]
+        ops = [i for i in reachable(nodes, roots) if nodes[i].op not in ("input", "const")]
+        lines += block(ops, indent, set(), [k for k in keys if is_early(k)], ssa.outputs, set(),
+                       [ssa.outputs[k] for k in keys if not is_early(k)])
+        late = [k for k in keys if not is_early(k)]
+        if late:
+            lines.append("")
+            lines += store_lines(late, ssa.outputs, indent, title)
+    else:
+        cond, s_in, s_out = hold
+        first_select = ssa.outputs[min(k for k in keys if k[0] == s_out)]
+        spec = {v: specialise(ssa, cond, v) for v in (True, False)}
+        vals = {v: {k: spec[v][ssa.outputs[k]] for k in keys} for v in (True, False)}
+        live = {v: reachable(nodes, list(vals[v].values())) for v in (True, False)}
+        common = (live[True] & live[False]) | reachable(nodes, [cond])
+        shared = [k for k in keys if vals[True][k] == vals[False][k]]
+        held = [k for k in keys if k[0] == s_out and k not in shared
+                and nodes[vals[False][k]].op == "input" and nodes[vals[False][k]].ref == (s_in, k[1])]
+        branch = {True: [k for k in keys if k not in shared],
+                  False: [k for k in keys if k not in shared and k not in held]}
+        is_op = [i for i in common if nodes[i].op not in ("input", "const")]
+        # values of the common part used later: by either branch or the shared stores
+        later = {a for v in (True, False) for i in live[v] - common for a in nodes[i].args}
+        later |= {vals[v][k] for v in (True, False) for k in branch[v]}
+        later |= {vals[True][k] for k in shared} | {cond}
+        loaded: set[int] = set()
+        lines += block(is_op, indent, loaded, [k for k in shared if is_early(k)], vals[True],
+                       later & common, [vals[True][k] for k in shared if not is_early(k)])
+        lines.append("")
+        for text in origin_comments(None, nodes[first_select].origin.stack
+                                    if nodes[first_select].origin else None):
+            lines.append(f"{indent}/* {text} */")
+        lines.append(f"{indent}/* {len(branch[True])} stores when {operand(cond)} holds; otherwise "
+                     f"{len(held)} state elements held (not stored), {len(branch[False])} stores */")
+        pad = indent * 2
+        for v in (True, False):
+            lines.append(f"{indent}if ({operand(cond)}) {{" if v else f"{indent}}} else {{")
+            ops_v = [i for i in live[v] - common if nodes[i].op not in ("input", "const")]
+            late = [k for k in branch[v] if not is_early(k)]
+            body = block(ops_v, pad, set(loaded), [k for k in branch[v] if is_early(k)], vals[v],
+                         set(), [vals[v][k] for k in late])
+            if body and late:
+                body.append("")
+            body += store_lines(late, vals[v], pad, title)
+            if not v and held:
+                body.append(f"{pad}/* next state: held ({len(held)} elements) */")
+            lines += body
+        lines.append(f"{indent}}}")
+        late = [k for k in shared if not is_early(k)]
+        if late:
+            lines.append("")
+            lines += store_lines(late, vals[True], indent, title)
 
     casadi_ops = sum(1 for k in range(fn.n_instructions())
                      if fn.instruction_id(k) not in (casadi.OP_INPUT, casadi.OP_OUTPUT, casadi.OP_CONST))

@@ -122,7 +122,7 @@ def test_floor_and_pow2_use_the_portable_helpers():
     ops = SXOps("f32")
     tf = _traced(["x"], {"y": "real"}, lambda v: {"y": ops.pow2i(ops.floor(v["x"]))})
     em = emit.emit_function(tf, "f32")
-    assert em.helpers == ["dynogen_floor_f32", "dynogen_pow2i_f32"]
+    assert em.helpers == ["dynogen_floor_inline_f32", "dynogen_pow2i_inline_f32"]
 
 
 def test_comment_text_is_safe_inside_a_c_comment():

@@ -176,3 +176,29 @@ def test_pow2i_matches_ldexp_on_its_domain(math_lib):
     assert math_lib.dynogen_pow2i_f64(-5000.0) == math.ldexp(1.0, -1024)
     assert math_lib.dynogen_pow2i_f32(500.0) == math.ldexp(1.0, 127)
     assert math_lib.dynogen_pow2i_f32(-500.0) == math.ldexp(1.0, -128)
+
+
+@pytest.mark.parametrize("precision", ["f64", "f32"])
+def test_conditional_state_store_taken_both_ways(ours, precision):
+    """The step's `if (run)` block: with run true the new state is stored, with run false
+    (invalid input or disabled) the state is held and the outputs take their held/zero
+    values; both ways equal the reference bit for bit, and the held state is unchanged."""
+    ops = float_ops(precision)
+    held_bits = int(snpi_rbf.STATUS_INPUT_FAULT) | int(snpi_rbf.STATUS_DISABLED)
+    n_state = len(list(element_names(ST)))
+    taken = {True: 0, False: 0}
+    with np.errstate(all="ignore"):
+        for case, (s, u) in enumerate(R.test_vectors(PARAMS, M, N, 400, seed=11,
+                                                     precision=precision)):
+            for enable in (u[4], 0.0):
+                uu = list(u[:4]) + [enable]
+                plain = R.reference_step(s, uu, PARAMS, M, N, ops)
+                got = ours[precision].step(s, uu)
+                cmp = R.compare(got, plain, precision, case, NAMES)
+                assert not cmp.mismatches, cmp.mismatches[:5]
+                run = not (int(plain[-1]) & held_bits)
+                taken[run] += 1
+                if not run:
+                    assert [R.bits(v, precision) for v in got[:n_state]] == \
+                        [R.bits(v, precision) for v in s]
+    assert taken[True] > 100 and taken[False] > 100, taken

@@ -129,19 +129,26 @@ def test_header_declares_the_exact_api(fresh, precision, real):
 
 
 def test_step_is_straight_line_single_assignment(fresh):
+    """Straight-line code, except the one conditional store of the next state."""
     text = fresh.files["dynogen_ctrl_f64.c"]
     body = text[text.index("void dynogen_ctrl_step_f64("):]
     body = body[body.index("{") + 1: body.rindex("}")]
+    branches = []
     for line in body.splitlines():
         code = line.strip()
         if not code or code.startswith("/*") or code.startswith("*"):
             continue
+        if re.fullmatch(r"if \(c\d+\) \{|\} else \{|\}", code):
+            branches.append(code[0])
+            continue
         assert code.startswith(("const float64_t ", "const bool ", "const uint32_t ", "S->state.",
                                 "out->")), code
         assert code.count("=") == 1 or "==" in code or "<=" in code or "!=" in code, code
-    for word in ("if", "for", "while", "goto", "return", "?"):
-        assert not re.search(rf"(^|\W){re.escape(word)}(\W|$)", re.sub(r"/\*.*?\*/", "", body,
-                                                                            flags=re.S)), word
+    assert branches == ["i", "}", "}"]          # one if, with braces and an else
+    code_only = re.sub(r"/\*.*?\*/", "", body, flags=re.S)
+    assert len(re.findall(r"(^|\W)if(\W|$)", code_only)) == 1
+    for word in ("for", "while", "goto", "return", "?"):
+        assert not re.search(rf"(^|\W){re.escape(word)}(\W|$)", code_only), word
     # equations and source lines are carried into the comments
     for tag in ("(23)", "(24)", "(25)", "(26)", "(27)", "(28)", "(29)", "(32)"):
         assert tag in body, tag

@@ -60,101 +60,98 @@ static bool dynogen_not_f64(bool a)
 /* State after init/reset (snpi_rbf.initial_state): Table III's initial gains and network. */
 static void dynogen_ctrl_reset_state_f64(dynogen_ctrl_f64_t *S)
 {
-    /* inputs, state and parameters read by this function */
+    /* next state: kp: Kp(k-1) */
     const float64_t par_kp_initial = S->params.kp_initial;
-    const float64_t par_ki_initial = S->params.ki_initial;
-    const float64_t par_b_initial_0 = S->params.b_initial[0];
-    const float64_t par_b_initial_1 = S->params.b_initial[1];
-    const float64_t par_b_initial_2 = S->params.b_initial[2];
-    const float64_t par_b_initial_3 = S->params.b_initial[3];
-    const float64_t par_b_initial_4 = S->params.b_initial[4];
-    const float64_t par_b_initial_5 = S->params.b_initial[5];
-    const float64_t par_c_initial_0_0 = S->params.c_initial[0][0];
-    const float64_t par_c_initial_0_1 = S->params.c_initial[0][1];
-    const float64_t par_c_initial_0_2 = S->params.c_initial[0][2];
-    const float64_t par_c_initial_1_0 = S->params.c_initial[1][0];
-    const float64_t par_c_initial_1_1 = S->params.c_initial[1][1];
-    const float64_t par_c_initial_1_2 = S->params.c_initial[1][2];
-    const float64_t par_c_initial_2_0 = S->params.c_initial[2][0];
-    const float64_t par_c_initial_2_1 = S->params.c_initial[2][1];
-    const float64_t par_c_initial_2_2 = S->params.c_initial[2][2];
-    const float64_t par_c_initial_3_0 = S->params.c_initial[3][0];
-    const float64_t par_c_initial_3_1 = S->params.c_initial[3][1];
-    const float64_t par_c_initial_3_2 = S->params.c_initial[3][2];
-    const float64_t par_c_initial_4_0 = S->params.c_initial[4][0];
-    const float64_t par_c_initial_4_1 = S->params.c_initial[4][1];
-    const float64_t par_c_initial_4_2 = S->params.c_initial[4][2];
-    const float64_t par_c_initial_5_0 = S->params.c_initial[5][0];
-    const float64_t par_c_initial_5_1 = S->params.c_initial[5][1];
-    const float64_t par_c_initial_5_2 = S->params.c_initial[5][2];
-    const float64_t par_w_initial_0 = S->params.w_initial[0];
-    const float64_t par_w_initial_1 = S->params.w_initial[1];
-    const float64_t par_w_initial_2 = S->params.w_initial[2];
-    const float64_t par_w_initial_3 = S->params.w_initial[3];
-    const float64_t par_w_initial_4 = S->params.w_initial[4];
-    const float64_t par_w_initial_5 = S->params.w_initial[5];
-
-    /* next state */
-    /* kp: Kp(k-1) */
     S->state.kp = par_kp_initial;
-    /* ki: Ki(k-1) */
+    /* next state: ki: Ki(k-1) */
+    const float64_t par_ki_initial = S->params.ki_initial;
     S->state.ki = par_ki_initial;
-    /* xi: integral of the speed error xc_i(k-1) (23) */
+    /* next state: xi: integral of the speed error xc_i(k-1) (23) */
     S->state.xi = 0.0;
-    /* u_prev: u(k-1), RBF input x1 */
+    /* next state: u_prev: u(k-1), RBF input x1 */
     S->state.u_prev = 0.0;
-    /* y_prev: y(k-1), RBF input x2 */
+    /* next state: y_prev: y(k-1), RBF input x2 */
     S->state.y_prev = 0.0;
-    /* y_prev2: y(k-2), RBF input x3 */
+    /* next state: y_prev2: y(k-2), RBF input x3 */
     S->state.y_prev2 = 0.0;
-    /* w: RBF output weights w_j(k-1) */
+    /* next state: w: RBF output weights w_j(k-1) */
+    const float64_t par_w_initial_0 = S->params.w_initial[0];
     S->state.w[0] = par_w_initial_0;
+    const float64_t par_w_initial_1 = S->params.w_initial[1];
     S->state.w[1] = par_w_initial_1;
+    const float64_t par_w_initial_2 = S->params.w_initial[2];
     S->state.w[2] = par_w_initial_2;
+    const float64_t par_w_initial_3 = S->params.w_initial[3];
     S->state.w[3] = par_w_initial_3;
+    const float64_t par_w_initial_4 = S->params.w_initial[4];
     S->state.w[4] = par_w_initial_4;
+    const float64_t par_w_initial_5 = S->params.w_initial[5];
     S->state.w[5] = par_w_initial_5;
-    /* w_prev: w_j(k-2), momentum term of (27) */
+    /* next state: w_prev: w_j(k-2), momentum term of (27) */
     S->state.w_prev[0] = par_w_initial_0;
     S->state.w_prev[1] = par_w_initial_1;
     S->state.w_prev[2] = par_w_initial_2;
     S->state.w_prev[3] = par_w_initial_3;
     S->state.w_prev[4] = par_w_initial_4;
     S->state.w_prev[5] = par_w_initial_5;
-    /* b: RBF base widths b_j(k-1) */
+    /* next state: b: RBF base widths b_j(k-1) */
+    const float64_t par_b_initial_0 = S->params.b_initial[0];
     S->state.b[0] = par_b_initial_0;
+    const float64_t par_b_initial_1 = S->params.b_initial[1];
     S->state.b[1] = par_b_initial_1;
+    const float64_t par_b_initial_2 = S->params.b_initial[2];
     S->state.b[2] = par_b_initial_2;
+    const float64_t par_b_initial_3 = S->params.b_initial[3];
     S->state.b[3] = par_b_initial_3;
+    const float64_t par_b_initial_4 = S->params.b_initial[4];
     S->state.b[4] = par_b_initial_4;
+    const float64_t par_b_initial_5 = S->params.b_initial[5];
     S->state.b[5] = par_b_initial_5;
-    /* b_prev: b_j(k-2), momentum term of (28) */
+    /* next state: b_prev: b_j(k-2), momentum term of (28) */
     S->state.b_prev[0] = par_b_initial_0;
     S->state.b_prev[1] = par_b_initial_1;
     S->state.b_prev[2] = par_b_initial_2;
     S->state.b_prev[3] = par_b_initial_3;
     S->state.b_prev[4] = par_b_initial_4;
     S->state.b_prev[5] = par_b_initial_5;
-    /* c: RBF centres c_ji(k-1), node j, input i */
+    /* next state: c: RBF centres c_ji(k-1), node j, input i */
+    const float64_t par_c_initial_0_0 = S->params.c_initial[0][0];
     S->state.c[0][0] = par_c_initial_0_0;
+    const float64_t par_c_initial_0_1 = S->params.c_initial[0][1];
     S->state.c[0][1] = par_c_initial_0_1;
+    const float64_t par_c_initial_0_2 = S->params.c_initial[0][2];
     S->state.c[0][2] = par_c_initial_0_2;
+    const float64_t par_c_initial_1_0 = S->params.c_initial[1][0];
     S->state.c[1][0] = par_c_initial_1_0;
+    const float64_t par_c_initial_1_1 = S->params.c_initial[1][1];
     S->state.c[1][1] = par_c_initial_1_1;
+    const float64_t par_c_initial_1_2 = S->params.c_initial[1][2];
     S->state.c[1][2] = par_c_initial_1_2;
+    const float64_t par_c_initial_2_0 = S->params.c_initial[2][0];
     S->state.c[2][0] = par_c_initial_2_0;
+    const float64_t par_c_initial_2_1 = S->params.c_initial[2][1];
     S->state.c[2][1] = par_c_initial_2_1;
+    const float64_t par_c_initial_2_2 = S->params.c_initial[2][2];
     S->state.c[2][2] = par_c_initial_2_2;
+    const float64_t par_c_initial_3_0 = S->params.c_initial[3][0];
     S->state.c[3][0] = par_c_initial_3_0;
+    const float64_t par_c_initial_3_1 = S->params.c_initial[3][1];
     S->state.c[3][1] = par_c_initial_3_1;
+    const float64_t par_c_initial_3_2 = S->params.c_initial[3][2];
     S->state.c[3][2] = par_c_initial_3_2;
+    const float64_t par_c_initial_4_0 = S->params.c_initial[4][0];
     S->state.c[4][0] = par_c_initial_4_0;
+    const float64_t par_c_initial_4_1 = S->params.c_initial[4][1];
     S->state.c[4][1] = par_c_initial_4_1;
+    const float64_t par_c_initial_4_2 = S->params.c_initial[4][2];
     S->state.c[4][2] = par_c_initial_4_2;
+    const float64_t par_c_initial_5_0 = S->params.c_initial[5][0];
     S->state.c[5][0] = par_c_initial_5_0;
+    const float64_t par_c_initial_5_1 = S->params.c_initial[5][1];
     S->state.c[5][1] = par_c_initial_5_1;
+    const float64_t par_c_initial_5_2 = S->params.c_initial[5][2];
     S->state.c[5][2] = par_c_initial_5_2;
-    /* c_prev: c_ji(k-2), momentum term of (28) */
+    /* next state: c_prev: c_ji(k-2), momentum term of (28) */
     S->state.c_prev[0][0] = par_c_initial_0_0;
     S->state.c_prev[0][1] = par_c_initial_0_1;
     S->state.c_prev[0][2] = par_c_initial_0_2;
@@ -190,1109 +187,1430 @@ void dynogen_ctrl_reset_f64(dynogen_ctrl_f64_t *S)
 void dynogen_ctrl_step_f64(dynogen_ctrl_f64_t *S, const dynogen_ctrl_in_f64_t *in,
                            dynogen_ctrl_out_f64_t *out)
 {
-    /* inputs, state and parameters read by this function */
-    const float64_t st_kp = S->state.kp;
-    const float64_t st_ki = S->state.ki;
-    const float64_t st_xi = S->state.xi;
-    const float64_t st_u_prev = S->state.u_prev;
-    const float64_t st_y_prev = S->state.y_prev;
-    const float64_t st_y_prev2 = S->state.y_prev2;
-    const float64_t st_w_0 = S->state.w[0];
-    const float64_t st_w_1 = S->state.w[1];
-    const float64_t st_w_2 = S->state.w[2];
-    const float64_t st_w_3 = S->state.w[3];
-    const float64_t st_w_4 = S->state.w[4];
-    const float64_t st_w_5 = S->state.w[5];
-    const float64_t st_w_prev_0 = S->state.w_prev[0];
-    const float64_t st_w_prev_1 = S->state.w_prev[1];
-    const float64_t st_w_prev_2 = S->state.w_prev[2];
-    const float64_t st_w_prev_3 = S->state.w_prev[3];
-    const float64_t st_w_prev_4 = S->state.w_prev[4];
-    const float64_t st_w_prev_5 = S->state.w_prev[5];
-    const float64_t st_b_0 = S->state.b[0];
-    const float64_t st_b_1 = S->state.b[1];
-    const float64_t st_b_2 = S->state.b[2];
-    const float64_t st_b_3 = S->state.b[3];
-    const float64_t st_b_4 = S->state.b[4];
-    const float64_t st_b_5 = S->state.b[5];
-    const float64_t st_b_prev_0 = S->state.b_prev[0];
-    const float64_t st_b_prev_1 = S->state.b_prev[1];
-    const float64_t st_b_prev_2 = S->state.b_prev[2];
-    const float64_t st_b_prev_3 = S->state.b_prev[3];
-    const float64_t st_b_prev_4 = S->state.b_prev[4];
-    const float64_t st_b_prev_5 = S->state.b_prev[5];
-    const float64_t st_c_0_0 = S->state.c[0][0];
-    const float64_t st_c_0_1 = S->state.c[0][1];
-    const float64_t st_c_0_2 = S->state.c[0][2];
-    const float64_t st_c_1_0 = S->state.c[1][0];
-    const float64_t st_c_1_1 = S->state.c[1][1];
-    const float64_t st_c_1_2 = S->state.c[1][2];
-    const float64_t st_c_2_0 = S->state.c[2][0];
-    const float64_t st_c_2_1 = S->state.c[2][1];
-    const float64_t st_c_2_2 = S->state.c[2][2];
-    const float64_t st_c_3_0 = S->state.c[3][0];
-    const float64_t st_c_3_1 = S->state.c[3][1];
-    const float64_t st_c_3_2 = S->state.c[3][2];
-    const float64_t st_c_4_0 = S->state.c[4][0];
-    const float64_t st_c_4_1 = S->state.c[4][1];
-    const float64_t st_c_4_2 = S->state.c[4][2];
-    const float64_t st_c_5_0 = S->state.c[5][0];
-    const float64_t st_c_5_1 = S->state.c[5][1];
-    const float64_t st_c_5_2 = S->state.c[5][2];
-    const float64_t st_c_prev_0_0 = S->state.c_prev[0][0];
-    const float64_t st_c_prev_0_1 = S->state.c_prev[0][1];
-    const float64_t st_c_prev_0_2 = S->state.c_prev[0][2];
-    const float64_t st_c_prev_1_0 = S->state.c_prev[1][0];
-    const float64_t st_c_prev_1_1 = S->state.c_prev[1][1];
-    const float64_t st_c_prev_1_2 = S->state.c_prev[1][2];
-    const float64_t st_c_prev_2_0 = S->state.c_prev[2][0];
-    const float64_t st_c_prev_2_1 = S->state.c_prev[2][1];
-    const float64_t st_c_prev_2_2 = S->state.c_prev[2][2];
-    const float64_t st_c_prev_3_0 = S->state.c_prev[3][0];
-    const float64_t st_c_prev_3_1 = S->state.c_prev[3][1];
-    const float64_t st_c_prev_3_2 = S->state.c_prev[3][2];
-    const float64_t st_c_prev_4_0 = S->state.c_prev[4][0];
-    const float64_t st_c_prev_4_1 = S->state.c_prev[4][1];
-    const float64_t st_c_prev_4_2 = S->state.c_prev[4][2];
-    const float64_t st_c_prev_5_0 = S->state.c_prev[5][0];
-    const float64_t st_c_prev_5_1 = S->state.c_prev[5][1];
-    const float64_t st_c_prev_5_2 = S->state.c_prev[5][2];
-    const float64_t in_omega_ref = in->omega_ref;
-    const float64_t in_domega_ref = in->domega_ref;
-    const float64_t in_omega_meas = in->omega_meas;
-    const float64_t in_fx_max = in->fx_max;
-    const float64_t in_enable = in->enable;
-    const float64_t par_ts = S->params.ts;
-    const float64_t par_kp_max = S->params.kp_max;
-    const float64_t par_ki_min = S->params.ki_min;
-    const float64_t par_ki_max = S->params.ki_max;
-    const float64_t par_eta = S->params.eta;
-    const float64_t par_eta_rbf = S->params.eta_rbf;
-    const float64_t par_alpha = S->params.alpha;
-    const float64_t par_lock_error = S->params.lock_error;
-    const float64_t par_rbf_torque_scale = S->params.rbf_torque_scale;
-    const float64_t par_rbf_speed_scale = S->params.rbf_speed_scale;
-    const float64_t par_rbf_base_width_min = S->params.rbf_base_width_min;
-    const float64_t par_torque_max = S->params.torque_max;
-    const float64_t par_j_emulated = S->params.j_emulated;
-    const float64_t par_adhesion_lever = S->params.adhesion_lever;
-    const float64_t par_omega_limit = S->params.omega_limit;
-    const float64_t par_domega_limit = S->params.domega_limit;
-    const float64_t par_fx_max_limit = S->params.fx_max_limit;
-
     /* snpi_rbf.step line 185: valid, enabled, u_in = guard_inputs(inputs, p, ops) */
     /* > input_guard.guard_inputs line 35: checks = ( */
+    const float64_t par_omega_limit = S->params.omega_limit;
     const float64_t t1 = -par_omega_limit;
+    const float64_t par_domega_limit = S->params.domega_limit;
     const float64_t t2 = -par_domega_limit;
     /* > input_guard.guard_inputs line 42: oks = {name: _in_range(inputs[name], lo, hi, ops) for name, lo, hi in checks} */
     /* > > input_guard._in_range line 29: return ops.logic_and(x >= lo, x <= hi) */
+    const float64_t in_omega_ref = in->omega_ref;
     const bool c3 = (t1 <= in_omega_ref);
     const bool c4 = (in_omega_ref <= par_omega_limit);
     const bool c5 = dynogen_and_f64(c3, c4);
+    const float64_t in_domega_ref = in->domega_ref;
     const bool c6 = (t2 <= in_domega_ref);
     const bool c7 = (in_domega_ref <= par_domega_limit);
     const bool c8 = dynogen_and_f64(c6, c7);
-    const bool c9 = (t1 <= in_omega_meas);
-    const bool c10 = (in_omega_meas <= par_omega_limit);
-    const bool c11 = dynogen_and_f64(c9, c10);
-    const bool c12 = (0.0 <= in_fx_max);
-    const bool c13 = (in_fx_max <= par_fx_max_limit);
-    const bool c14 = dynogen_and_f64(c12, c13);
-    const bool c15 = (0.0 <= in_enable);
-    const bool c16 = (in_enable <= 1.0);
-    const bool c17 = dynogen_and_f64(c15, c16);
     /* > input_guard.guard_inputs line 45: valid = ops.logic_and(valid, oks[name]) */
-    const bool c18 = dynogen_and_f64(c5, c8);
-    const bool c19 = dynogen_and_f64(c18, c11);
-    const bool c20 = dynogen_and_f64(c19, c14);
-    const bool c21 = dynogen_and_f64(c20, c17);
+    const bool c9 = dynogen_and_f64(c5, c8);
+    /* > input_guard.guard_inputs line 42: oks = {name: _in_range(inputs[name], lo, hi, ops) for name, lo, hi in checks} */
+    /* > > input_guard._in_range line 29: return ops.logic_and(x >= lo, x <= hi) */
+    const float64_t in_omega_meas = in->omega_meas;
+    const bool c10 = (t1 <= in_omega_meas);
+    const bool c11 = (in_omega_meas <= par_omega_limit);
+    const bool c12 = dynogen_and_f64(c10, c11);
+    /* > input_guard.guard_inputs line 45: valid = ops.logic_and(valid, oks[name]) */
+    const bool c13 = dynogen_and_f64(c9, c12);
+    /* > input_guard.guard_inputs line 42: oks = {name: _in_range(inputs[name], lo, hi, ops) for name, lo, hi in checks} */
+    /* > > input_guard._in_range line 29: return ops.logic_and(x >= lo, x <= hi) */
+    const float64_t in_fx_max = in->fx_max;
+    const bool c14 = (0.0 <= in_fx_max);
+    const float64_t par_fx_max_limit = S->params.fx_max_limit;
+    const bool c15 = (in_fx_max <= par_fx_max_limit);
+    const bool c16 = dynogen_and_f64(c14, c15);
+    /* > input_guard.guard_inputs line 45: valid = ops.logic_and(valid, oks[name]) */
+    const bool c17 = dynogen_and_f64(c13, c16);
+    /* > input_guard.guard_inputs line 42: oks = {name: _in_range(inputs[name], lo, hi, ops) for name, lo, hi in checks} */
+    /* > > input_guard._in_range line 29: return ops.logic_and(x >= lo, x <= hi) */
+    const float64_t in_enable = in->enable;
+    const bool c18 = (0.0 <= in_enable);
+    const bool c19 = (in_enable <= 1.0);
+    const bool c20 = dynogen_and_f64(c18, c19);
+    /* > input_guard.guard_inputs line 45: valid = ops.logic_and(valid, oks[name]) */
+    const bool c21 = dynogen_and_f64(c17, c20);
     /* > input_guard.guard_inputs line 46: clean = {name: ops.where(oks[name], inputs[name], zero) for name in oks} */
-    const float64_t t22 = dynogen_sel_f64(c17, in_enable, 0.0);
-    const float64_t t23 = dynogen_sel_f64(c5, in_omega_ref, 0.0);
-    const float64_t t24 = dynogen_sel_f64(c11, in_omega_meas, 0.0);
-    const float64_t t25 = dynogen_sel_f64(c14, in_fx_max, 0.0);
-    const float64_t t26 = dynogen_sel_f64(c8, in_domega_ref, 0.0);
+    const float64_t t22 = dynogen_sel_f64(c20, in_enable, 0.0);
     /* > input_guard.guard_inputs line 47: enabled = clean["enable"] > ops.const(0.5) */
-    const bool c27 = (0.5 < t22);
+    const bool c23 = (0.5 < t22);
 
     /* snpi_rbf.step line 186: run = ops.logic_and(valid, enabled) */
-    const bool c28 = dynogen_and_f64(c21, c27);
-
-    /* snpi_rbf.step line 189: e = u_in["omega_ref"] - y */
-    const float64_t t29 = t23 - t24;
-
-    /* -- RBF identification of the bench (25)-(29) -- */
-    /* snpi_rbf.step line 191: x = (s["u_prev"] / p["rbf_torque_scale"], s["y_prev"] / p["rbf_speed_scale"], */
-    const float64_t t30 = st_u_prev / par_rbf_torque_scale;
-    const float64_t t31 = st_y_prev / par_rbf_speed_scale;
-    const float64_t t32 = st_y_prev2 / par_rbf_speed_scale;
-
-    /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
-    const float64_t t33 = t24 / par_rbf_speed_scale;
-    /* > snpi_rbf.rbf_identify line 150: dx = [tuple(x[i] - s["c"][j][i] for i in range(len(x))) for j in range(m)] */
-    const float64_t t34 = t30 - st_c_0_0;
-    const float64_t t35 = t31 - st_c_0_1;
-    const float64_t t36 = t32 - st_c_0_2;
-    const float64_t t37 = t30 - st_c_1_0;
-    const float64_t t38 = t31 - st_c_1_1;
-    const float64_t t39 = t32 - st_c_1_2;
-    const float64_t t40 = t30 - st_c_2_0;
-    const float64_t t41 = t31 - st_c_2_1;
-    const float64_t t42 = t32 - st_c_2_2;
-    const float64_t t43 = t30 - st_c_3_0;
-    const float64_t t44 = t31 - st_c_3_1;
-    const float64_t t45 = t32 - st_c_3_2;
-    const float64_t t46 = t30 - st_c_4_0;
-    const float64_t t47 = t31 - st_c_4_1;
-    const float64_t t48 = t32 - st_c_4_2;
-    const float64_t t49 = t30 - st_c_5_0;
-    const float64_t t50 = t31 - st_c_5_1;
-    const float64_t t51 = t32 - st_c_5_2;
-    /* > snpi_rbf.rbf_identify line 152: dist = dx[j][0] * dx[j][0] */
-    const float64_t t52 = t34 * t34;
-    /* > snpi_rbf.rbf_identify line 154: dist = dist + dx[j][i] * dx[j][i] */
-    const float64_t t53 = t35 * t35;
-    const float64_t t54 = t52 + t53;
-    const float64_t t55 = t36 * t36;
-    const float64_t t56 = t54 + t55;
-    /* > snpi_rbf.rbf_identify line 155: bj2 = s["b"][j] * s["b"][j] */
-    const float64_t t57 = st_b_0 * st_b_0;
-    /* > (25) snpi_rbf.rbf_identify line 158: h.append(ops.exp(-(dist / (ops.const(2.0) * bj2)))) */
-    const float64_t t58 = 2.0 * t57;
-    const float64_t t59 = t56 / t58;
-    const float64_t t60 = -t59;
-    /* > > elementary.exp line 67: xc = ops.fmin(ops.fmax(x, c(k_.x_min)), c(k_.x_max)) */
-    const bool c61 = ((-708.0) < t60);
-    const float64_t t62 = dynogen_sel_f64(c61, t60, (-708.0));
-    const bool c63 = (t62 < 709.0);
-    const float64_t t64 = dynogen_sel_f64(c63, t62, 709.0);
-    /* > > elementary.exp line 68: k = ops.floor(xc * c(k_.inv_ln2) + c(0.5)) */
-    const float64_t t65 = t64 * 1.4426950408889634;
-    const float64_t t66 = t65 + 0.5;
-    const float64_t t67 = dynogen_floor_f64(t66);
-    /* > > elementary.exp line 69: hi = xc - k * c(k_.ln2_hi) */
-    const float64_t t68 = t67 * 0.6931471803691238;
-    const float64_t t69 = t64 - t68;
-    /* > > elementary.exp line 70: lo = k * c(k_.ln2_lo) */
-    const float64_t t70 = t67 * 1.9082149292705877e-10;
-    /* > > elementary.exp line 71: r = hi - lo */
-    const float64_t t71 = t69 - t70;
-    /* > > elementary.exp line 72: t = r * r */
-    const float64_t t72 = t71 * t71;
-    /* > > elementary.exp line 74: cr = r - t * (p1 + t * (p2 + t * (p3 + t * (p4 + t * p5)))) */
-    const float64_t t73 = t72 * 4.1381367970572385e-08;
-    const float64_t t74 = (-1.6533902205465252e-06) + t73;
-    const float64_t t75 = t72 * t74;
-    const float64_t t76 = 6.613756321437934e-05 + t75;
-    const float64_t t77 = t72 * t76;
-    const float64_t t78 = (-0.0027777777777015593) + t77;
-    const float64_t t79 = t72 * t78;
-    const float64_t t80 = 0.16666666666666602 + t79;
-    const float64_t t81 = t72 * t80;
-    const float64_t t82 = t71 - t81;
-    /* > > elementary.exp line 75: y = c(1.0) - ((lo - (r * cr) / (c(2.0) - cr)) - hi) */
-    const float64_t t83 = t71 * t82;
-    const float64_t t84 = 2.0 - t82;
-    const float64_t t85 = t83 / t84;
-    const float64_t t86 = t70 - t85;
-    const float64_t t87 = t86 - t69;
-    const float64_t t88 = 1.0 - t87;
-    /* > > elementary.exp line 76: return ops.where(x < c(k_.x_min), c(0.0), y * ops.pow2i(k)) */
-    const bool c89 = (t60 < (-708.0));
-    const float64_t t90 = dynogen_pow2i_f64(t67);
-    const float64_t t91 = t88 * t90;
-    const float64_t t92 = dynogen_sel_f64(c89, 0.0, t91);
-    /* > snpi_rbf.rbf_identify line 152: dist = dx[j][0] * dx[j][0] */
-    const float64_t t93 = t37 * t37;
-    /* > snpi_rbf.rbf_identify line 154: dist = dist + dx[j][i] * dx[j][i] */
-    const float64_t t94 = t38 * t38;
-    const float64_t t95 = t93 + t94;
-    const float64_t t96 = t39 * t39;
-    const float64_t t97 = t95 + t96;
-    /* > snpi_rbf.rbf_identify line 155: bj2 = s["b"][j] * s["b"][j] */
-    const float64_t t98 = st_b_1 * st_b_1;
-    /* > (25) snpi_rbf.rbf_identify line 158: h.append(ops.exp(-(dist / (ops.const(2.0) * bj2)))) */
-    const float64_t t99 = 2.0 * t98;
-    const float64_t t100 = t97 / t99;
-    const float64_t t101 = -t100;
-    /* > > elementary.exp line 67: xc = ops.fmin(ops.fmax(x, c(k_.x_min)), c(k_.x_max)) */
-    const bool c102 = ((-708.0) < t101);
-    const float64_t t103 = dynogen_sel_f64(c102, t101, (-708.0));
-    const bool c104 = (t103 < 709.0);
-    const float64_t t105 = dynogen_sel_f64(c104, t103, 709.0);
-    /* > > elementary.exp line 68: k = ops.floor(xc * c(k_.inv_ln2) + c(0.5)) */
-    const float64_t t106 = t105 * 1.4426950408889634;
-    const float64_t t107 = t106 + 0.5;
-    const float64_t t108 = dynogen_floor_f64(t107);
-    /* > > elementary.exp line 69: hi = xc - k * c(k_.ln2_hi) */
-    const float64_t t109 = t108 * 0.6931471803691238;
-    const float64_t t110 = t105 - t109;
-    /* > > elementary.exp line 70: lo = k * c(k_.ln2_lo) */
-    const float64_t t111 = t108 * 1.9082149292705877e-10;
-    /* > > elementary.exp line 71: r = hi - lo */
-    const float64_t t112 = t110 - t111;
-    /* > > elementary.exp line 72: t = r * r */
-    const float64_t t113 = t112 * t112;
-    /* > > elementary.exp line 74: cr = r - t * (p1 + t * (p2 + t * (p3 + t * (p4 + t * p5)))) */
-    const float64_t t114 = t113 * 4.1381367970572385e-08;
-    const float64_t t115 = (-1.6533902205465252e-06) + t114;
-    const float64_t t116 = t113 * t115;
-    const float64_t t117 = 6.613756321437934e-05 + t116;
-    const float64_t t118 = t113 * t117;
-    const float64_t t119 = (-0.0027777777777015593) + t118;
-    const float64_t t120 = t113 * t119;
-    const float64_t t121 = 0.16666666666666602 + t120;
-    const float64_t t122 = t113 * t121;
-    const float64_t t123 = t112 - t122;
-    /* > > elementary.exp line 75: y = c(1.0) - ((lo - (r * cr) / (c(2.0) - cr)) - hi) */
-    const float64_t t124 = t112 * t123;
-    const float64_t t125 = 2.0 - t123;
-    const float64_t t126 = t124 / t125;
-    const float64_t t127 = t111 - t126;
-    const float64_t t128 = t127 - t110;
-    const float64_t t129 = 1.0 - t128;
-    /* > > elementary.exp line 76: return ops.where(x < c(k_.x_min), c(0.0), y * ops.pow2i(k)) */
-    const bool c130 = (t101 < (-708.0));
-    const float64_t t131 = dynogen_pow2i_f64(t108);
-    const float64_t t132 = t129 * t131;
-    const float64_t t133 = dynogen_sel_f64(c130, 0.0, t132);
-    /* > snpi_rbf.rbf_identify line 152: dist = dx[j][0] * dx[j][0] */
-    const float64_t t134 = t40 * t40;
-    /* > snpi_rbf.rbf_identify line 154: dist = dist + dx[j][i] * dx[j][i] */
-    const float64_t t135 = t41 * t41;
-    const float64_t t136 = t134 + t135;
-    const float64_t t137 = t42 * t42;
-    const float64_t t138 = t136 + t137;
-    /* > snpi_rbf.rbf_identify line 155: bj2 = s["b"][j] * s["b"][j] */
-    const float64_t t139 = st_b_2 * st_b_2;
-    /* > (25) snpi_rbf.rbf_identify line 158: h.append(ops.exp(-(dist / (ops.const(2.0) * bj2)))) */
-    const float64_t t140 = 2.0 * t139;
-    const float64_t t141 = t138 / t140;
-    const float64_t t142 = -t141;
-    /* > > elementary.exp line 67: xc = ops.fmin(ops.fmax(x, c(k_.x_min)), c(k_.x_max)) */
-    const bool c143 = ((-708.0) < t142);
-    const float64_t t144 = dynogen_sel_f64(c143, t142, (-708.0));
-    const bool c145 = (t144 < 709.0);
-    const float64_t t146 = dynogen_sel_f64(c145, t144, 709.0);
-    /* > > elementary.exp line 68: k = ops.floor(xc * c(k_.inv_ln2) + c(0.5)) */
-    const float64_t t147 = t146 * 1.4426950408889634;
-    const float64_t t148 = t147 + 0.5;
-    const float64_t t149 = dynogen_floor_f64(t148);
-    /* > > elementary.exp line 69: hi = xc - k * c(k_.ln2_hi) */
-    const float64_t t150 = t149 * 0.6931471803691238;
-    const float64_t t151 = t146 - t150;
-    /* > > elementary.exp line 70: lo = k * c(k_.ln2_lo) */
-    const float64_t t152 = t149 * 1.9082149292705877e-10;
-    /* > > elementary.exp line 71: r = hi - lo */
-    const float64_t t153 = t151 - t152;
-    /* > > elementary.exp line 72: t = r * r */
-    const float64_t t154 = t153 * t153;
-    /* > > elementary.exp line 74: cr = r - t * (p1 + t * (p2 + t * (p3 + t * (p4 + t * p5)))) */
-    const float64_t t155 = t154 * 4.1381367970572385e-08;
-    const float64_t t156 = (-1.6533902205465252e-06) + t155;
-    const float64_t t157 = t154 * t156;
-    const float64_t t158 = 6.613756321437934e-05 + t157;
-    const float64_t t159 = t154 * t158;
-    const float64_t t160 = (-0.0027777777777015593) + t159;
-    const float64_t t161 = t154 * t160;
-    const float64_t t162 = 0.16666666666666602 + t161;
-    const float64_t t163 = t154 * t162;
-    const float64_t t164 = t153 - t163;
-    /* > > elementary.exp line 75: y = c(1.0) - ((lo - (r * cr) / (c(2.0) - cr)) - hi) */
-    const float64_t t165 = t153 * t164;
-    const float64_t t166 = 2.0 - t164;
-    const float64_t t167 = t165 / t166;
-    const float64_t t168 = t152 - t167;
-    const float64_t t169 = t168 - t151;
-    const float64_t t170 = 1.0 - t169;
-    /* > > elementary.exp line 76: return ops.where(x < c(k_.x_min), c(0.0), y * ops.pow2i(k)) */
-    const bool c171 = (t142 < (-708.0));
-    const float64_t t172 = dynogen_pow2i_f64(t149);
-    const float64_t t173 = t170 * t172;
-    const float64_t t174 = dynogen_sel_f64(c171, 0.0, t173);
-    /* > snpi_rbf.rbf_identify line 152: dist = dx[j][0] * dx[j][0] */
-    const float64_t t175 = t43 * t43;
-    /* > snpi_rbf.rbf_identify line 154: dist = dist + dx[j][i] * dx[j][i] */
-    const float64_t t176 = t44 * t44;
-    const float64_t t177 = t175 + t176;
-    const float64_t t178 = t45 * t45;
-    const float64_t t179 = t177 + t178;
-    /* > snpi_rbf.rbf_identify line 155: bj2 = s["b"][j] * s["b"][j] */
-    const float64_t t180 = st_b_3 * st_b_3;
-    /* > (25) snpi_rbf.rbf_identify line 158: h.append(ops.exp(-(dist / (ops.const(2.0) * bj2)))) */
-    const float64_t t181 = 2.0 * t180;
-    const float64_t t182 = t179 / t181;
-    const float64_t t183 = -t182;
-    /* > > elementary.exp line 67: xc = ops.fmin(ops.fmax(x, c(k_.x_min)), c(k_.x_max)) */
-    const bool c184 = ((-708.0) < t183);
-    const float64_t t185 = dynogen_sel_f64(c184, t183, (-708.0));
-    const bool c186 = (t185 < 709.0);
-    const float64_t t187 = dynogen_sel_f64(c186, t185, 709.0);
-    /* > > elementary.exp line 68: k = ops.floor(xc * c(k_.inv_ln2) + c(0.5)) */
-    const float64_t t188 = t187 * 1.4426950408889634;
-    const float64_t t189 = t188 + 0.5;
-    const float64_t t190 = dynogen_floor_f64(t189);
-    /* > > elementary.exp line 69: hi = xc - k * c(k_.ln2_hi) */
-    const float64_t t191 = t190 * 0.6931471803691238;
-    const float64_t t192 = t187 - t191;
-    /* > > elementary.exp line 70: lo = k * c(k_.ln2_lo) */
-    const float64_t t193 = t190 * 1.9082149292705877e-10;
-    /* > > elementary.exp line 71: r = hi - lo */
-    const float64_t t194 = t192 - t193;
-    /* > > elementary.exp line 72: t = r * r */
-    const float64_t t195 = t194 * t194;
-    /* > > elementary.exp line 74: cr = r - t * (p1 + t * (p2 + t * (p3 + t * (p4 + t * p5)))) */
-    const float64_t t196 = t195 * 4.1381367970572385e-08;
-    const float64_t t197 = (-1.6533902205465252e-06) + t196;
-    const float64_t t198 = t195 * t197;
-    const float64_t t199 = 6.613756321437934e-05 + t198;
-    const float64_t t200 = t195 * t199;
-    const float64_t t201 = (-0.0027777777777015593) + t200;
-    const float64_t t202 = t195 * t201;
-    const float64_t t203 = 0.16666666666666602 + t202;
-    const float64_t t204 = t195 * t203;
-    const float64_t t205 = t194 - t204;
-    /* > > elementary.exp line 75: y = c(1.0) - ((lo - (r * cr) / (c(2.0) - cr)) - hi) */
-    const float64_t t206 = t194 * t205;
-    const float64_t t207 = 2.0 - t205;
-    const float64_t t208 = t206 / t207;
-    const float64_t t209 = t193 - t208;
-    const float64_t t210 = t209 - t192;
-    const float64_t t211 = 1.0 - t210;
-    /* > > elementary.exp line 76: return ops.where(x < c(k_.x_min), c(0.0), y * ops.pow2i(k)) */
-    const bool c212 = (t183 < (-708.0));
-    const float64_t t213 = dynogen_pow2i_f64(t190);
-    const float64_t t214 = t211 * t213;
-    const float64_t t215 = dynogen_sel_f64(c212, 0.0, t214);
-    /* > snpi_rbf.rbf_identify line 152: dist = dx[j][0] * dx[j][0] */
-    const float64_t t216 = t46 * t46;
-    /* > snpi_rbf.rbf_identify line 154: dist = dist + dx[j][i] * dx[j][i] */
-    const float64_t t217 = t47 * t47;
-    const float64_t t218 = t216 + t217;
-    const float64_t t219 = t48 * t48;
-    const float64_t t220 = t218 + t219;
-    /* > snpi_rbf.rbf_identify line 155: bj2 = s["b"][j] * s["b"][j] */
-    const float64_t t221 = st_b_4 * st_b_4;
-    /* > (25) snpi_rbf.rbf_identify line 158: h.append(ops.exp(-(dist / (ops.const(2.0) * bj2)))) */
-    const float64_t t222 = 2.0 * t221;
-    const float64_t t223 = t220 / t222;
-    const float64_t t224 = -t223;
-    /* > > elementary.exp line 67: xc = ops.fmin(ops.fmax(x, c(k_.x_min)), c(k_.x_max)) */
-    const bool c225 = ((-708.0) < t224);
-    const float64_t t226 = dynogen_sel_f64(c225, t224, (-708.0));
-    const bool c227 = (t226 < 709.0);
-    const float64_t t228 = dynogen_sel_f64(c227, t226, 709.0);
-    /* > > elementary.exp line 68: k = ops.floor(xc * c(k_.inv_ln2) + c(0.5)) */
-    const float64_t t229 = t228 * 1.4426950408889634;
-    const float64_t t230 = t229 + 0.5;
-    const float64_t t231 = dynogen_floor_f64(t230);
-    /* > > elementary.exp line 69: hi = xc - k * c(k_.ln2_hi) */
-    const float64_t t232 = t231 * 0.6931471803691238;
-    const float64_t t233 = t228 - t232;
-    /* > > elementary.exp line 70: lo = k * c(k_.ln2_lo) */
-    const float64_t t234 = t231 * 1.9082149292705877e-10;
-    /* > > elementary.exp line 71: r = hi - lo */
-    const float64_t t235 = t233 - t234;
-    /* > > elementary.exp line 72: t = r * r */
-    const float64_t t236 = t235 * t235;
-    /* > > elementary.exp line 74: cr = r - t * (p1 + t * (p2 + t * (p3 + t * (p4 + t * p5)))) */
-    const float64_t t237 = t236 * 4.1381367970572385e-08;
-    const float64_t t238 = (-1.6533902205465252e-06) + t237;
-    const float64_t t239 = t236 * t238;
-    const float64_t t240 = 6.613756321437934e-05 + t239;
-    const float64_t t241 = t236 * t240;
-    const float64_t t242 = (-0.0027777777777015593) + t241;
-    const float64_t t243 = t236 * t242;
-    const float64_t t244 = 0.16666666666666602 + t243;
-    const float64_t t245 = t236 * t244;
-    const float64_t t246 = t235 - t245;
-    /* > > elementary.exp line 75: y = c(1.0) - ((lo - (r * cr) / (c(2.0) - cr)) - hi) */
-    const float64_t t247 = t235 * t246;
-    const float64_t t248 = 2.0 - t246;
-    const float64_t t249 = t247 / t248;
-    const float64_t t250 = t234 - t249;
-    const float64_t t251 = t250 - t233;
-    const float64_t t252 = 1.0 - t251;
-    /* > > elementary.exp line 76: return ops.where(x < c(k_.x_min), c(0.0), y * ops.pow2i(k)) */
-    const bool c253 = (t224 < (-708.0));
-    const float64_t t254 = dynogen_pow2i_f64(t231);
-    const float64_t t255 = t252 * t254;
-    const float64_t t256 = dynogen_sel_f64(c253, 0.0, t255);
-    /* > snpi_rbf.rbf_identify line 152: dist = dx[j][0] * dx[j][0] */
-    const float64_t t257 = t49 * t49;
-    /* > snpi_rbf.rbf_identify line 154: dist = dist + dx[j][i] * dx[j][i] */
-    const float64_t t258 = t50 * t50;
-    const float64_t t259 = t257 + t258;
-    const float64_t t260 = t51 * t51;
-    const float64_t t261 = t259 + t260;
-    /* > snpi_rbf.rbf_identify line 155: bj2 = s["b"][j] * s["b"][j] */
-    const float64_t t262 = st_b_5 * st_b_5;
-    /* > (25) snpi_rbf.rbf_identify line 158: h.append(ops.exp(-(dist / (ops.const(2.0) * bj2)))) */
-    const float64_t t263 = 2.0 * t262;
-    const float64_t t264 = t261 / t263;
-    const float64_t t265 = -t264;
-    /* > > elementary.exp line 67: xc = ops.fmin(ops.fmax(x, c(k_.x_min)), c(k_.x_max)) */
-    const bool c266 = ((-708.0) < t265);
-    const float64_t t267 = dynogen_sel_f64(c266, t265, (-708.0));
-    const bool c268 = (t267 < 709.0);
-    const float64_t t269 = dynogen_sel_f64(c268, t267, 709.0);
-    /* > > elementary.exp line 68: k = ops.floor(xc * c(k_.inv_ln2) + c(0.5)) */
-    const float64_t t270 = t269 * 1.4426950408889634;
-    const float64_t t271 = t270 + 0.5;
-    const float64_t t272 = dynogen_floor_f64(t271);
-    /* > > elementary.exp line 69: hi = xc - k * c(k_.ln2_hi) */
-    const float64_t t273 = t272 * 0.6931471803691238;
-    const float64_t t274 = t269 - t273;
-    /* > > elementary.exp line 70: lo = k * c(k_.ln2_lo) */
-    const float64_t t275 = t272 * 1.9082149292705877e-10;
-    /* > > elementary.exp line 71: r = hi - lo */
-    const float64_t t276 = t274 - t275;
-    /* > > elementary.exp line 72: t = r * r */
-    const float64_t t277 = t276 * t276;
-    /* > > elementary.exp line 74: cr = r - t * (p1 + t * (p2 + t * (p3 + t * (p4 + t * p5)))) */
-    const float64_t t278 = t277 * 4.1381367970572385e-08;
-    const float64_t t279 = (-1.6533902205465252e-06) + t278;
-    const float64_t t280 = t277 * t279;
-    const float64_t t281 = 6.613756321437934e-05 + t280;
-    const float64_t t282 = t277 * t281;
-    const float64_t t283 = (-0.0027777777777015593) + t282;
-    const float64_t t284 = t277 * t283;
-    const float64_t t285 = 0.16666666666666602 + t284;
-    const float64_t t286 = t277 * t285;
-    const float64_t t287 = t276 - t286;
-    /* > > elementary.exp line 75: y = c(1.0) - ((lo - (r * cr) / (c(2.0) - cr)) - hi) */
-    const float64_t t288 = t276 * t287;
-    const float64_t t289 = 2.0 - t287;
-    const float64_t t290 = t288 / t289;
-    const float64_t t291 = t275 - t290;
-    const float64_t t292 = t291 - t274;
-    const float64_t t293 = 1.0 - t292;
-    /* > > elementary.exp line 76: return ops.where(x < c(k_.x_min), c(0.0), y * ops.pow2i(k)) */
-    const bool c294 = (t265 < (-708.0));
-    const float64_t t295 = dynogen_pow2i_f64(t272);
-    const float64_t t296 = t293 * t295;
-    const float64_t t297 = dynogen_sel_f64(c294, 0.0, t296);
-    /* > snpi_rbf.rbf_identify line 159: ym = s["w"][0] * h[0] */
-    const float64_t t298 = st_w_0 * t92;
-    /* > (26) snpi_rbf.rbf_identify line 161: ym = ym + s["w"][j] * h[j] */
-    const float64_t t299 = st_w_1 * t133;
-    const float64_t t300 = t298 + t299;
-    const float64_t t301 = st_w_2 * t174;
-    const float64_t t302 = t300 + t301;
-    const float64_t t303 = st_w_3 * t215;
-    const float64_t t304 = t302 + t303;
-    const float64_t t305 = st_w_4 * t256;
-    const float64_t t306 = t304 + t305;
-    const float64_t t307 = st_w_5 * t297;
-    const float64_t t308 = t306 + t307;
-    /* > snpi_rbf.rbf_identify line 162: err = yout - ym */
-    const float64_t t309 = t33 - t308;
-    /* > (27) snpi_rbf.rbf_identify line 166: w_new.append(wj + eta_rbf * err * h[j] + alpha * (wj - s["w_prev"][j])) */
-    const float64_t t310 = par_eta_rbf * t309;
-    const float64_t t311 = t310 * t92;
-    const float64_t t312 = st_w_0 + t311;
-    const float64_t t313 = st_w_0 - st_w_prev_0;
-    const float64_t t314 = par_alpha * t313;
-    const float64_t t315 = t312 + t314;
-    /* > snpi_rbf.rbf_identify line 167: g = err * wj * h[j] / b2[j] */
-    const float64_t t316 = t309 * st_w_0;
-    const float64_t t317 = t316 * t92;
-    const float64_t t318 = t317 / t57;
-    /* > (28) snpi_rbf.rbf_identify line 168: db = g * d2[j] / bj */
-    const float64_t t319 = t318 * t56;
-    const float64_t t320 = t319 / st_b_0;
-    /* > snpi_rbf.rbf_identify line 169: b_next = bj + eta_rbf * db + alpha * (bj - s["b_prev"][j]) */
-    const float64_t t321 = par_eta_rbf * t320;
-    const float64_t t322 = st_b_0 + t321;
-    const float64_t t323 = st_b_0 - st_b_prev_0;
-    const float64_t t324 = par_alpha * t323;
-    const float64_t t325 = t322 + t324;
-    /* > snpi_rbf.rbf_identify line 170: b_new.append(ops.fmax(b_next, p["rbf_base_width_min"])) */
-    const bool c326 = (par_rbf_base_width_min < t325);
-    const float64_t t327 = dynogen_sel_f64(c326, t325, par_rbf_base_width_min);
-    /* > (28) snpi_rbf.rbf_identify line 173: dc = g * dx[j][i] */
-    const float64_t t328 = t318 * t34;
-    /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
-    const float64_t t329 = par_eta_rbf * t328;
-    const float64_t t330 = st_c_0_0 + t329;
-    const float64_t t331 = st_c_0_0 - st_c_prev_0_0;
-    const float64_t t332 = par_alpha * t331;
-    const float64_t t333 = t330 + t332;
-    /* > (28) snpi_rbf.rbf_identify line 173: dc = g * dx[j][i] */
-    const float64_t t334 = t318 * t35;
-    /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
-    const float64_t t335 = par_eta_rbf * t334;
-    const float64_t t336 = st_c_0_1 + t335;
-    const float64_t t337 = st_c_0_1 - st_c_prev_0_1;
-    const float64_t t338 = par_alpha * t337;
-    const float64_t t339 = t336 + t338;
-    /* > (28) snpi_rbf.rbf_identify line 173: dc = g * dx[j][i] */
-    const float64_t t340 = t318 * t36;
-    /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
-    const float64_t t341 = par_eta_rbf * t340;
-    const float64_t t342 = st_c_0_2 + t341;
-    const float64_t t343 = st_c_0_2 - st_c_prev_0_2;
-    const float64_t t344 = par_alpha * t343;
-    const float64_t t345 = t342 + t344;
-    /* > (27) snpi_rbf.rbf_identify line 166: w_new.append(wj + eta_rbf * err * h[j] + alpha * (wj - s["w_prev"][j])) */
-    const float64_t t346 = t310 * t133;
-    const float64_t t347 = st_w_1 + t346;
-    const float64_t t348 = st_w_1 - st_w_prev_1;
-    const float64_t t349 = par_alpha * t348;
-    const float64_t t350 = t347 + t349;
-    /* > snpi_rbf.rbf_identify line 167: g = err * wj * h[j] / b2[j] */
-    const float64_t t351 = t309 * st_w_1;
-    const float64_t t352 = t351 * t133;
-    const float64_t t353 = t352 / t98;
-    /* > (28) snpi_rbf.rbf_identify line 168: db = g * d2[j] / bj */
-    const float64_t t354 = t353 * t97;
-    const float64_t t355 = t354 / st_b_1;
-    /* > snpi_rbf.rbf_identify line 169: b_next = bj + eta_rbf * db + alpha * (bj - s["b_prev"][j]) */
-    const float64_t t356 = par_eta_rbf * t355;
-    const float64_t t357 = st_b_1 + t356;
-    const float64_t t358 = st_b_1 - st_b_prev_1;
-    const float64_t t359 = par_alpha * t358;
-    const float64_t t360 = t357 + t359;
-    /* > snpi_rbf.rbf_identify line 170: b_new.append(ops.fmax(b_next, p["rbf_base_width_min"])) */
-    const bool c361 = (par_rbf_base_width_min < t360);
-    const float64_t t362 = dynogen_sel_f64(c361, t360, par_rbf_base_width_min);
-    /* > (28) snpi_rbf.rbf_identify line 173: dc = g * dx[j][i] */
-    const float64_t t363 = t353 * t37;
-    /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
-    const float64_t t364 = par_eta_rbf * t363;
-    const float64_t t365 = st_c_1_0 + t364;
-    const float64_t t366 = st_c_1_0 - st_c_prev_1_0;
-    const float64_t t367 = par_alpha * t366;
-    const float64_t t368 = t365 + t367;
-    /* > (28) snpi_rbf.rbf_identify line 173: dc = g * dx[j][i] */
-    const float64_t t369 = t353 * t38;
-    /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
-    const float64_t t370 = par_eta_rbf * t369;
-    const float64_t t371 = st_c_1_1 + t370;
-    const float64_t t372 = st_c_1_1 - st_c_prev_1_1;
-    const float64_t t373 = par_alpha * t372;
-    const float64_t t374 = t371 + t373;
-    /* > (28) snpi_rbf.rbf_identify line 173: dc = g * dx[j][i] */
-    const float64_t t375 = t353 * t39;
-    /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
-    const float64_t t376 = par_eta_rbf * t375;
-    const float64_t t377 = st_c_1_2 + t376;
-    const float64_t t378 = st_c_1_2 - st_c_prev_1_2;
-    const float64_t t379 = par_alpha * t378;
-    const float64_t t380 = t377 + t379;
-    /* > (27) snpi_rbf.rbf_identify line 166: w_new.append(wj + eta_rbf * err * h[j] + alpha * (wj - s["w_prev"][j])) */
-    const float64_t t381 = t310 * t174;
-    const float64_t t382 = st_w_2 + t381;
-    const float64_t t383 = st_w_2 - st_w_prev_2;
-    const float64_t t384 = par_alpha * t383;
-    const float64_t t385 = t382 + t384;
-    /* > snpi_rbf.rbf_identify line 167: g = err * wj * h[j] / b2[j] */
-    const float64_t t386 = t309 * st_w_2;
-    const float64_t t387 = t386 * t174;
-    const float64_t t388 = t387 / t139;
-    /* > (28) snpi_rbf.rbf_identify line 168: db = g * d2[j] / bj */
-    const float64_t t389 = t388 * t138;
-    const float64_t t390 = t389 / st_b_2;
-    /* > snpi_rbf.rbf_identify line 169: b_next = bj + eta_rbf * db + alpha * (bj - s["b_prev"][j]) */
-    const float64_t t391 = par_eta_rbf * t390;
-    const float64_t t392 = st_b_2 + t391;
-    const float64_t t393 = st_b_2 - st_b_prev_2;
-    const float64_t t394 = par_alpha * t393;
-    const float64_t t395 = t392 + t394;
-    /* > snpi_rbf.rbf_identify line 170: b_new.append(ops.fmax(b_next, p["rbf_base_width_min"])) */
-    const bool c396 = (par_rbf_base_width_min < t395);
-    const float64_t t397 = dynogen_sel_f64(c396, t395, par_rbf_base_width_min);
-    /* > (28) snpi_rbf.rbf_identify line 173: dc = g * dx[j][i] */
-    const float64_t t398 = t388 * t40;
-    /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
-    const float64_t t399 = par_eta_rbf * t398;
-    const float64_t t400 = st_c_2_0 + t399;
-    const float64_t t401 = st_c_2_0 - st_c_prev_2_0;
-    const float64_t t402 = par_alpha * t401;
-    const float64_t t403 = t400 + t402;
-    /* > (28) snpi_rbf.rbf_identify line 173: dc = g * dx[j][i] */
-    const float64_t t404 = t388 * t41;
-    /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
-    const float64_t t405 = par_eta_rbf * t404;
-    const float64_t t406 = st_c_2_1 + t405;
-    const float64_t t407 = st_c_2_1 - st_c_prev_2_1;
-    const float64_t t408 = par_alpha * t407;
-    const float64_t t409 = t406 + t408;
-    /* > (28) snpi_rbf.rbf_identify line 173: dc = g * dx[j][i] */
-    const float64_t t410 = t388 * t42;
-    /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
-    const float64_t t411 = par_eta_rbf * t410;
-    const float64_t t412 = st_c_2_2 + t411;
-    const float64_t t413 = st_c_2_2 - st_c_prev_2_2;
-    const float64_t t414 = par_alpha * t413;
-    const float64_t t415 = t412 + t414;
-    /* > (27) snpi_rbf.rbf_identify line 166: w_new.append(wj + eta_rbf * err * h[j] + alpha * (wj - s["w_prev"][j])) */
-    const float64_t t416 = t310 * t215;
-    const float64_t t417 = st_w_3 + t416;
-    const float64_t t418 = st_w_3 - st_w_prev_3;
-    const float64_t t419 = par_alpha * t418;
-    const float64_t t420 = t417 + t419;
-    /* > snpi_rbf.rbf_identify line 167: g = err * wj * h[j] / b2[j] */
-    const float64_t t421 = t309 * st_w_3;
-    const float64_t t422 = t421 * t215;
-    const float64_t t423 = t422 / t180;
-    /* > (28) snpi_rbf.rbf_identify line 168: db = g * d2[j] / bj */
-    const float64_t t424 = t423 * t179;
-    const float64_t t425 = t424 / st_b_3;
-    /* > snpi_rbf.rbf_identify line 169: b_next = bj + eta_rbf * db + alpha * (bj - s["b_prev"][j]) */
-    const float64_t t426 = par_eta_rbf * t425;
-    const float64_t t427 = st_b_3 + t426;
-    const float64_t t428 = st_b_3 - st_b_prev_3;
-    const float64_t t429 = par_alpha * t428;
-    const float64_t t430 = t427 + t429;
-    /* > snpi_rbf.rbf_identify line 170: b_new.append(ops.fmax(b_next, p["rbf_base_width_min"])) */
-    const bool c431 = (par_rbf_base_width_min < t430);
-    const float64_t t432 = dynogen_sel_f64(c431, t430, par_rbf_base_width_min);
-    /* > (28) snpi_rbf.rbf_identify line 173: dc = g * dx[j][i] */
-    const float64_t t433 = t423 * t43;
-    /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
-    const float64_t t434 = par_eta_rbf * t433;
-    const float64_t t435 = st_c_3_0 + t434;
-    const float64_t t436 = st_c_3_0 - st_c_prev_3_0;
-    const float64_t t437 = par_alpha * t436;
-    const float64_t t438 = t435 + t437;
-    /* > (28) snpi_rbf.rbf_identify line 173: dc = g * dx[j][i] */
-    const float64_t t439 = t423 * t44;
-    /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
-    const float64_t t440 = par_eta_rbf * t439;
-    const float64_t t441 = st_c_3_1 + t440;
-    const float64_t t442 = st_c_3_1 - st_c_prev_3_1;
-    const float64_t t443 = par_alpha * t442;
-    const float64_t t444 = t441 + t443;
-    /* > (28) snpi_rbf.rbf_identify line 173: dc = g * dx[j][i] */
-    const float64_t t445 = t423 * t45;
-    /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
-    const float64_t t446 = par_eta_rbf * t445;
-    const float64_t t447 = st_c_3_2 + t446;
-    const float64_t t448 = st_c_3_2 - st_c_prev_3_2;
-    const float64_t t449 = par_alpha * t448;
-    const float64_t t450 = t447 + t449;
-    /* > (27) snpi_rbf.rbf_identify line 166: w_new.append(wj + eta_rbf * err * h[j] + alpha * (wj - s["w_prev"][j])) */
-    const float64_t t451 = t310 * t256;
-    const float64_t t452 = st_w_4 + t451;
-    const float64_t t453 = st_w_4 - st_w_prev_4;
-    const float64_t t454 = par_alpha * t453;
-    const float64_t t455 = t452 + t454;
-    /* > snpi_rbf.rbf_identify line 167: g = err * wj * h[j] / b2[j] */
-    const float64_t t456 = t309 * st_w_4;
-    const float64_t t457 = t456 * t256;
-    const float64_t t458 = t457 / t221;
-    /* > (28) snpi_rbf.rbf_identify line 168: db = g * d2[j] / bj */
-    const float64_t t459 = t458 * t220;
-    const float64_t t460 = t459 / st_b_4;
-    /* > snpi_rbf.rbf_identify line 169: b_next = bj + eta_rbf * db + alpha * (bj - s["b_prev"][j]) */
-    const float64_t t461 = par_eta_rbf * t460;
-    const float64_t t462 = st_b_4 + t461;
-    const float64_t t463 = st_b_4 - st_b_prev_4;
-    const float64_t t464 = par_alpha * t463;
-    const float64_t t465 = t462 + t464;
-    /* > snpi_rbf.rbf_identify line 170: b_new.append(ops.fmax(b_next, p["rbf_base_width_min"])) */
-    const bool c466 = (par_rbf_base_width_min < t465);
-    const float64_t t467 = dynogen_sel_f64(c466, t465, par_rbf_base_width_min);
-    /* > (28) snpi_rbf.rbf_identify line 173: dc = g * dx[j][i] */
-    const float64_t t468 = t458 * t46;
-    /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
-    const float64_t t469 = par_eta_rbf * t468;
-    const float64_t t470 = st_c_4_0 + t469;
-    const float64_t t471 = st_c_4_0 - st_c_prev_4_0;
-    const float64_t t472 = par_alpha * t471;
-    const float64_t t473 = t470 + t472;
-    /* > (28) snpi_rbf.rbf_identify line 173: dc = g * dx[j][i] */
-    const float64_t t474 = t458 * t47;
-    /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
-    const float64_t t475 = par_eta_rbf * t474;
-    const float64_t t476 = st_c_4_1 + t475;
-    const float64_t t477 = st_c_4_1 - st_c_prev_4_1;
-    const float64_t t478 = par_alpha * t477;
-    const float64_t t479 = t476 + t478;
-    /* > (28) snpi_rbf.rbf_identify line 173: dc = g * dx[j][i] */
-    const float64_t t480 = t458 * t48;
-    /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
-    const float64_t t481 = par_eta_rbf * t480;
-    const float64_t t482 = st_c_4_2 + t481;
-    const float64_t t483 = st_c_4_2 - st_c_prev_4_2;
-    const float64_t t484 = par_alpha * t483;
-    const float64_t t485 = t482 + t484;
-    /* > (27) snpi_rbf.rbf_identify line 166: w_new.append(wj + eta_rbf * err * h[j] + alpha * (wj - s["w_prev"][j])) */
-    const float64_t t486 = t310 * t297;
-    const float64_t t487 = st_w_5 + t486;
-    const float64_t t488 = st_w_5 - st_w_prev_5;
-    const float64_t t489 = par_alpha * t488;
-    const float64_t t490 = t487 + t489;
-    /* > snpi_rbf.rbf_identify line 167: g = err * wj * h[j] / b2[j] */
-    const float64_t t491 = t309 * st_w_5;
-    const float64_t t492 = t491 * t297;
-    const float64_t t493 = t492 / t262;
-    /* > (28) snpi_rbf.rbf_identify line 168: db = g * d2[j] / bj */
-    const float64_t t494 = t493 * t261;
-    const float64_t t495 = t494 / st_b_5;
-    /* > snpi_rbf.rbf_identify line 169: b_next = bj + eta_rbf * db + alpha * (bj - s["b_prev"][j]) */
-    const float64_t t496 = par_eta_rbf * t495;
-    const float64_t t497 = st_b_5 + t496;
-    const float64_t t498 = st_b_5 - st_b_prev_5;
-    const float64_t t499 = par_alpha * t498;
-    const float64_t t500 = t497 + t499;
-    /* > snpi_rbf.rbf_identify line 170: b_new.append(ops.fmax(b_next, p["rbf_base_width_min"])) */
-    const bool c501 = (par_rbf_base_width_min < t500);
-    const float64_t t502 = dynogen_sel_f64(c501, t500, par_rbf_base_width_min);
-    /* > (28) snpi_rbf.rbf_identify line 173: dc = g * dx[j][i] */
-    const float64_t t503 = t493 * t49;
-    /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
-    const float64_t t504 = par_eta_rbf * t503;
-    const float64_t t505 = st_c_5_0 + t504;
-    const float64_t t506 = st_c_5_0 - st_c_prev_5_0;
-    const float64_t t507 = par_alpha * t506;
-    const float64_t t508 = t505 + t507;
-    /* > (28) snpi_rbf.rbf_identify line 173: dc = g * dx[j][i] */
-    const float64_t t509 = t493 * t50;
-    /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
-    const float64_t t510 = par_eta_rbf * t509;
-    const float64_t t511 = st_c_5_1 + t510;
-    const float64_t t512 = st_c_5_1 - st_c_prev_5_1;
-    const float64_t t513 = par_alpha * t512;
-    const float64_t t514 = t511 + t513;
-    /* > (28) snpi_rbf.rbf_identify line 173: dc = g * dx[j][i] */
-    const float64_t t515 = t493 * t51;
-    /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
-    const float64_t t516 = par_eta_rbf * t515;
-    const float64_t t517 = st_c_5_2 + t516;
-    const float64_t t518 = st_c_5_2 - st_c_prev_5_2;
-    const float64_t t519 = par_alpha * t518;
-    const float64_t t520 = t517 + t519;
-    /* > snpi_rbf.rbf_identify line 176: dydu = w_new[0] * h[0] * (c_new[0][0] - x[0]) / (b_new[0] * b_new[0]) */
-    const float64_t t521 = t315 * t92;
-    const float64_t t522 = t333 - t30;
-    const float64_t t523 = t521 * t522;
-    const float64_t t524 = t327 * t327;
-    const float64_t t525 = t523 / t524;
-    /* > (29) snpi_rbf.rbf_identify line 178: dydu = dydu + w_new[j] * h[j] * (c_new[j][0] - x[0]) / (b_new[j] * b_new[j]) */
-    const float64_t t526 = t350 * t133;
-    const float64_t t527 = t368 - t30;
-    const float64_t t528 = t526 * t527;
-    const float64_t t529 = t362 * t362;
-    const float64_t t530 = t528 / t529;
-    const float64_t t531 = t525 + t530;
-    const float64_t t532 = t385 * t174;
-    const float64_t t533 = t403 - t30;
-    const float64_t t534 = t532 * t533;
-    const float64_t t535 = t397 * t397;
-    const float64_t t536 = t534 / t535;
-    const float64_t t537 = t531 + t536;
-    const float64_t t538 = t420 * t215;
-    const float64_t t539 = t438 - t30;
-    const float64_t t540 = t538 * t539;
-    const float64_t t541 = t432 * t432;
-    const float64_t t542 = t540 / t541;
-    const float64_t t543 = t537 + t542;
-    const float64_t t544 = t455 * t256;
-    const float64_t t545 = t473 - t30;
-    const float64_t t546 = t544 * t545;
-    const float64_t t547 = t467 * t467;
-    const float64_t t548 = t546 / t547;
-    const float64_t t549 = t543 + t548;
-    const float64_t t550 = t490 * t297;
-    const float64_t t551 = t508 - t30;
-    const float64_t t552 = t550 * t551;
-    const float64_t t553 = t502 * t502;
-    const float64_t t554 = t552 / t553;
-    const float64_t t555 = t549 + t554;
-
-    /* snpi_rbf.step line 194: dydu = dydu_n * (p["rbf_speed_scale"] / p["rbf_torque_scale"]) */
-    const float64_t t556 = par_rbf_speed_scale / par_rbf_torque_scale;
-    const float64_t t557 = t555 * t556;
-
-    /* -- single-neuron tuning (24), locked beyond lock_error -- */
-    /* (23) snpi_rbf.step line 196: xi_next = s["xi"] + p["ts"] * e */
-    const float64_t t558 = par_ts * t29;
-    const float64_t t559 = st_xi + t558;
-
-    /* snpi_rbf.step line 197: locked = ops.logic_or(e > p["lock_error"], e < -p["lock_error"]) */
-    const bool c560 = (par_lock_error < t29);
-    const float64_t t561 = -par_lock_error;
-    const bool c562 = (t29 < t561);
-    const bool c563 = dynogen_or_f64(c560, c562);
-
-    /* snpi_rbf.step line 198: gain = ops.fmax(dydu, ops.const(0.0)) */
-    const bool c564 = (0.0 < t557);
-    const float64_t t565 = dynogen_sel_f64(c564, t557, 0.0);
-
-    /* snpi_rbf.step line 199: kp_tuned = ops.fmin(s["kp"] + p["eta"] * e * gain * e, p["kp_max"]) */
-    const float64_t t566 = par_eta * t29;
-    const float64_t t567 = t566 * t565;
-    const float64_t t568 = t567 * t29;
-    const float64_t t569 = st_kp + t568;
-    const bool c570 = (t569 < par_kp_max);
-    const float64_t t571 = dynogen_sel_f64(c570, t569, par_kp_max);
-
-    /* snpi_rbf.step line 200: ki_tuned = clamp(s["ki"] + p["eta"] * e * gain * xi_next, p["ki_min"], p["ki_max"], ops) */
-    const float64_t t572 = t567 * t559;
-    const float64_t t573 = st_ki + t572;
-    /* > adhesion_limit.clamp line 31: return ops.fmin(ops.fmax(x, lo), hi) */
-    const bool c574 = (par_ki_min < t573);
-    const float64_t t575 = dynogen_sel_f64(c574, t573, par_ki_min);
-    const bool c576 = (t575 < par_ki_max);
-    const float64_t t577 = dynogen_sel_f64(c576, t575, par_ki_max);
-
-    /* snpi_rbf.step line 201: kp = ops.where(locked, s["kp"], kp_tuned) */
-    const float64_t t578 = dynogen_sel_f64(c563, st_kp, t571);
-
-    /* snpi_rbf.step line 202: ki = ops.where(locked, s["ki"], ki_tuned) */
-    const float64_t t579 = dynogen_sel_f64(c563, st_ki, t577);
+    const bool c24 = dynogen_and_f64(c21, c23);
 
     /* -- PI output (24) inside the dyno and adhesion limits (32), conditional integration -- */
-    /* snpi_rbf.step line 204: lo, hi, inertia_torque, adhesion_torque, lo_adh, hi_adh = torque_band( */
-    /* > (32) adhesion_limit.torque_band line 19: inertia_torque = p["j_emulated"] * domega_ref */
-    const float64_t t580 = par_j_emulated * t26;
-    /* > (30) (32) adhesion_limit.torque_band line 20: adhesion_torque = fx_max * p["adhesion_lever"] */
-    const float64_t t581 = t25 * par_adhesion_lever;
-    /* > adhesion_limit.torque_band line 21: hi_adh = adhesion_torque - inertia_torque */
-    const float64_t t582 = t581 - t580;
-    /* > adhesion_limit.torque_band line 22: lo_adh = -adhesion_torque - inertia_torque */
-    const float64_t t583 = -t581;
-    const float64_t t584 = t583 - t580;
-    /* > adhesion_limit.torque_band line 24: hi = clamp(hi_adh, -t_max, t_max, ops) */
-    const float64_t t585 = -par_torque_max;
-    /* > > adhesion_limit.clamp line 31: return ops.fmin(ops.fmax(x, lo), hi) */
-    const bool c586 = (t585 < t582);
-    const float64_t t587 = dynogen_sel_f64(c586, t582, t585);
-    const bool c588 = (t587 < par_torque_max);
-    const float64_t t589 = dynogen_sel_f64(c588, t587, par_torque_max);
-    /* > adhesion_limit.torque_band line 25: lo = clamp(lo_adh, -t_max, t_max, ops) */
-    /* > > adhesion_limit.clamp line 31: return ops.fmin(ops.fmax(x, lo), hi) */
-    const bool c590 = (t585 < t584);
-    const float64_t t591 = dynogen_sel_f64(c590, t584, t585);
-    const bool c592 = (t591 < par_torque_max);
-    const float64_t t593 = dynogen_sel_f64(c592, t591, par_torque_max);
-
-    /* snpi_rbf.step line 206: xi = ops.where(windup(kp * e + ki * xi_next, e, lo, hi, ops), s["xi"], xi_next) */
-    const float64_t t594 = t578 * t29;
-    const float64_t t595 = t579 * t559;
-    const float64_t t596 = t594 + t595;
-    /* > adhesion_limit.windup line 36: return ops.logic_or(ops.logic_and(u_unsat > hi, e > ops.const(0.0)), */
-    const bool c597 = (t589 < t596);
-    const bool c598 = (0.0 < t29);
-    const bool c599 = dynogen_and_f64(c597, c598);
-    const bool c600 = (t596 < t593);
-    const bool c601 = (t29 < 0.0);
-    const bool c602 = dynogen_and_f64(c600, c601);
-    const bool c603 = dynogen_or_f64(c599, c602);
-
-    /* snpi_rbf.step line 206: xi = ops.where(windup(kp * e + ki * xi_next, e, lo, hi, ops), s["xi"], xi_next) */
-    const float64_t t604 = dynogen_sel_f64(c603, st_xi, t559);
-
-    /* snpi_rbf.step line 207: u_pi = kp * e + ki * xi */
-    const float64_t t605 = t579 * t604;
-    const float64_t t606 = t594 + t605;
-
-    /* snpi_rbf.step line 208: u = clamp(u_pi, lo, hi, ops) */
-    /* > adhesion_limit.clamp line 31: return ops.fmin(ops.fmax(x, lo), hi) */
-    const bool c607 = (t593 < t606);
-    const float64_t t608 = dynogen_sel_f64(c607, t606, t593);
-    const bool c609 = (t608 < t589);
-    const float64_t t610 = dynogen_sel_f64(c609, t608, t589);
-
-    /* snpi_rbf.step line 210: saturated = ops.logic_or(u_pi > hi, u_pi < lo) */
-    const bool c611 = (t589 < t606);
-    const bool c612 = (t606 < t593);
-    const bool c613 = dynogen_or_f64(c611, c612);
-
-    /* snpi_rbf.step line 211: adhesion_limited = ops.logic_or(ops.logic_and(u_pi > hi_adh, hi_adh < p["torque_max"]), */
-    const bool c614 = (t582 < t606);
-    const bool c615 = (t582 < par_torque_max);
-    const bool c616 = dynogen_and_f64(c614, c615);
-    const bool c617 = (t606 < t584);
-    const bool c618 = dynogen_and_f64(c617, c590);
-    const bool c619 = dynogen_or_f64(c616, c618);
-
-    /* snpi_rbf.step line 213: status = status_word(( */
-    const bool c620 = dynogen_and_f64(c28, c563);
-    const bool c621 = dynogen_and_f64(c28, c613);
-    const bool c622 = dynogen_and_f64(c28, c619);
-    const bool c623 = dynogen_not_f64(c21);
-    const bool c624 = dynogen_not_f64(c27);
-    const bool c625 = dynogen_and_f64(c21, c624);
-    /* > input_guard.status_word line 54: total = ops.where(cond, ops.const(float(flag)), ops.const(0.0)) */
-    const uint32_t u626 = dynogen_selu_f64(c620, DYNOGEN_STATUS_TUNING_LOCKED, 0u);
-    /* > input_guard.status_word line 56: total = total + ops.where(cond, ops.const(float(flag)), ops.const(0.0)) */
-    const uint32_t u627 = dynogen_selu_f64(c621, DYNOGEN_STATUS_SATURATED, 0u);
-    const uint32_t u628 = u626 + u627;
-    const uint32_t u629 = dynogen_selu_f64(c622, DYNOGEN_STATUS_ADHESION_LIMITED, 0u);
-    const uint32_t u630 = u628 + u629;
-    const uint32_t u631 = dynogen_selu_f64(c623, DYNOGEN_STATUS_INPUT_FAULT, 0u);
-    const uint32_t u632 = u630 + u631;
-    const uint32_t u633 = dynogen_selu_f64(c625, DYNOGEN_STATUS_DISABLED, 0u);
-    const uint32_t u634 = u632 + u633;
-
     /* snpi_rbf.step line 221: new_state = ops.where_tree(run, { */
-    const float64_t t635 = dynogen_sel_f64(c28, t578, st_kp);
-    const float64_t t636 = dynogen_sel_f64(c28, t579, st_ki);
-    const float64_t t637 = dynogen_sel_f64(c28, t604, st_xi);
-    const float64_t t638 = dynogen_sel_f64(c28, t610, st_u_prev);
-    const float64_t t639 = dynogen_sel_f64(c28, t24, st_y_prev);
-    const float64_t t640 = dynogen_sel_f64(c28, st_y_prev, st_y_prev2);
-    const float64_t t641 = dynogen_sel_f64(c28, t315, st_w_0);
-    const float64_t t642 = dynogen_sel_f64(c28, t350, st_w_1);
-    const float64_t t643 = dynogen_sel_f64(c28, t385, st_w_2);
-    const float64_t t644 = dynogen_sel_f64(c28, t420, st_w_3);
-    const float64_t t645 = dynogen_sel_f64(c28, t455, st_w_4);
-    const float64_t t646 = dynogen_sel_f64(c28, t490, st_w_5);
-    const float64_t t647 = dynogen_sel_f64(c28, st_w_0, st_w_prev_0);
-    const float64_t t648 = dynogen_sel_f64(c28, st_w_1, st_w_prev_1);
-    const float64_t t649 = dynogen_sel_f64(c28, st_w_2, st_w_prev_2);
-    const float64_t t650 = dynogen_sel_f64(c28, st_w_3, st_w_prev_3);
-    const float64_t t651 = dynogen_sel_f64(c28, st_w_4, st_w_prev_4);
-    const float64_t t652 = dynogen_sel_f64(c28, st_w_5, st_w_prev_5);
-    const float64_t t653 = dynogen_sel_f64(c28, t327, st_b_0);
-    const float64_t t654 = dynogen_sel_f64(c28, t362, st_b_1);
-    const float64_t t655 = dynogen_sel_f64(c28, t397, st_b_2);
-    const float64_t t656 = dynogen_sel_f64(c28, t432, st_b_3);
-    const float64_t t657 = dynogen_sel_f64(c28, t467, st_b_4);
-    const float64_t t658 = dynogen_sel_f64(c28, t502, st_b_5);
-    const float64_t t659 = dynogen_sel_f64(c28, st_b_0, st_b_prev_0);
-    const float64_t t660 = dynogen_sel_f64(c28, st_b_1, st_b_prev_1);
-    const float64_t t661 = dynogen_sel_f64(c28, st_b_2, st_b_prev_2);
-    const float64_t t662 = dynogen_sel_f64(c28, st_b_3, st_b_prev_3);
-    const float64_t t663 = dynogen_sel_f64(c28, st_b_4, st_b_prev_4);
-    const float64_t t664 = dynogen_sel_f64(c28, st_b_5, st_b_prev_5);
-    const float64_t t665 = dynogen_sel_f64(c28, t333, st_c_0_0);
-    const float64_t t666 = dynogen_sel_f64(c28, t339, st_c_0_1);
-    const float64_t t667 = dynogen_sel_f64(c28, t345, st_c_0_2);
-    const float64_t t668 = dynogen_sel_f64(c28, t368, st_c_1_0);
-    const float64_t t669 = dynogen_sel_f64(c28, t374, st_c_1_1);
-    const float64_t t670 = dynogen_sel_f64(c28, t380, st_c_1_2);
-    const float64_t t671 = dynogen_sel_f64(c28, t403, st_c_2_0);
-    const float64_t t672 = dynogen_sel_f64(c28, t409, st_c_2_1);
-    const float64_t t673 = dynogen_sel_f64(c28, t415, st_c_2_2);
-    const float64_t t674 = dynogen_sel_f64(c28, t438, st_c_3_0);
-    const float64_t t675 = dynogen_sel_f64(c28, t444, st_c_3_1);
-    const float64_t t676 = dynogen_sel_f64(c28, t450, st_c_3_2);
-    const float64_t t677 = dynogen_sel_f64(c28, t473, st_c_4_0);
-    const float64_t t678 = dynogen_sel_f64(c28, t479, st_c_4_1);
-    const float64_t t679 = dynogen_sel_f64(c28, t485, st_c_4_2);
-    const float64_t t680 = dynogen_sel_f64(c28, t508, st_c_5_0);
-    const float64_t t681 = dynogen_sel_f64(c28, t514, st_c_5_1);
-    const float64_t t682 = dynogen_sel_f64(c28, t520, st_c_5_2);
-    const float64_t t683 = dynogen_sel_f64(c28, st_c_0_0, st_c_prev_0_0);
-    const float64_t t684 = dynogen_sel_f64(c28, st_c_0_1, st_c_prev_0_1);
-    const float64_t t685 = dynogen_sel_f64(c28, st_c_0_2, st_c_prev_0_2);
-    const float64_t t686 = dynogen_sel_f64(c28, st_c_1_0, st_c_prev_1_0);
-    const float64_t t687 = dynogen_sel_f64(c28, st_c_1_1, st_c_prev_1_1);
-    const float64_t t688 = dynogen_sel_f64(c28, st_c_1_2, st_c_prev_1_2);
-    const float64_t t689 = dynogen_sel_f64(c28, st_c_2_0, st_c_prev_2_0);
-    const float64_t t690 = dynogen_sel_f64(c28, st_c_2_1, st_c_prev_2_1);
-    const float64_t t691 = dynogen_sel_f64(c28, st_c_2_2, st_c_prev_2_2);
-    const float64_t t692 = dynogen_sel_f64(c28, st_c_3_0, st_c_prev_3_0);
-    const float64_t t693 = dynogen_sel_f64(c28, st_c_3_1, st_c_prev_3_1);
-    const float64_t t694 = dynogen_sel_f64(c28, st_c_3_2, st_c_prev_3_2);
-    const float64_t t695 = dynogen_sel_f64(c28, st_c_4_0, st_c_prev_4_0);
-    const float64_t t696 = dynogen_sel_f64(c28, st_c_4_1, st_c_prev_4_1);
-    const float64_t t697 = dynogen_sel_f64(c28, st_c_4_2, st_c_prev_4_2);
-    const float64_t t698 = dynogen_sel_f64(c28, st_c_5_0, st_c_prev_5_0);
-    const float64_t t699 = dynogen_sel_f64(c28, st_c_5_1, st_c_prev_5_1);
-    const float64_t t700 = dynogen_sel_f64(c28, st_c_5_2, st_c_prev_5_2);
+    /* 73 stores when c24 holds; otherwise 66 state elements held (not stored), 7 stores */
+    if (c24) {
+        /* snpi_rbf.step line 189: e = u_in["omega_ref"] - y */
+        const float64_t t25 = in_omega_ref - in_omega_meas;
 
-    /* snpi_rbf.step line 225: outputs = { */
-    const float64_t t701 = dynogen_sel_f64(c28, t610, 0.0);
-    const float64_t t702 = dynogen_sel_f64(c28, t557, 0.0);
+        /* -- PI output (24) inside the dyno and adhesion limits (32), conditional integration -- */
+        /* snpi_rbf.step line 204: lo, hi, inertia_torque, adhesion_torque, lo_adh, hi_adh = torque_band( */
+        /* > (32) adhesion_limit.torque_band line 19: inertia_torque = p["j_emulated"] * domega_ref */
+        const float64_t par_j_emulated = S->params.j_emulated;
+        const float64_t t26 = par_j_emulated * in_domega_ref;
+        /* > (30) (32) adhesion_limit.torque_band line 20: adhesion_torque = fx_max * p["adhesion_lever"] */
+        const float64_t par_adhesion_lever = S->params.adhesion_lever;
+        const float64_t t27 = in_fx_max * par_adhesion_lever;
 
-    /* next state */
-    /* kp: Kp(k-1) */
-    S->state.kp = t635;
-    /* ki: Ki(k-1) */
-    S->state.ki = t636;
-    /* xi: integral of the speed error xc_i(k-1) (23) */
-    S->state.xi = t637;
-    /* u_prev: u(k-1), RBF input x1 */
-    S->state.u_prev = t638;
-    /* y_prev: y(k-1), RBF input x2 */
-    S->state.y_prev = t639;
-    /* y_prev2: y(k-2), RBF input x3 */
-    S->state.y_prev2 = t640;
-    /* w: RBF output weights w_j(k-1) */
-    S->state.w[0] = t641;
-    S->state.w[1] = t642;
-    S->state.w[2] = t643;
-    S->state.w[3] = t644;
-    S->state.w[4] = t645;
-    S->state.w[5] = t646;
-    /* w_prev: w_j(k-2), momentum term of (27) */
-    S->state.w_prev[0] = t647;
-    S->state.w_prev[1] = t648;
-    S->state.w_prev[2] = t649;
-    S->state.w_prev[3] = t650;
-    S->state.w_prev[4] = t651;
-    S->state.w_prev[5] = t652;
-    /* b: RBF base widths b_j(k-1) */
-    S->state.b[0] = t653;
-    S->state.b[1] = t654;
-    S->state.b[2] = t655;
-    S->state.b[3] = t656;
-    S->state.b[4] = t657;
-    S->state.b[5] = t658;
-    /* b_prev: b_j(k-2), momentum term of (28) */
-    S->state.b_prev[0] = t659;
-    S->state.b_prev[1] = t660;
-    S->state.b_prev[2] = t661;
-    S->state.b_prev[3] = t662;
-    S->state.b_prev[4] = t663;
-    S->state.b_prev[5] = t664;
-    /* c: RBF centres c_ji(k-1), node j, input i */
-    S->state.c[0][0] = t665;
-    S->state.c[0][1] = t666;
-    S->state.c[0][2] = t667;
-    S->state.c[1][0] = t668;
-    S->state.c[1][1] = t669;
-    S->state.c[1][2] = t670;
-    S->state.c[2][0] = t671;
-    S->state.c[2][1] = t672;
-    S->state.c[2][2] = t673;
-    S->state.c[3][0] = t674;
-    S->state.c[3][1] = t675;
-    S->state.c[3][2] = t676;
-    S->state.c[4][0] = t677;
-    S->state.c[4][1] = t678;
-    S->state.c[4][2] = t679;
-    S->state.c[5][0] = t680;
-    S->state.c[5][1] = t681;
-    S->state.c[5][2] = t682;
-    /* c_prev: c_ji(k-2), momentum term of (28) */
-    S->state.c_prev[0][0] = t683;
-    S->state.c_prev[0][1] = t684;
-    S->state.c_prev[0][2] = t685;
-    S->state.c_prev[1][0] = t686;
-    S->state.c_prev[1][1] = t687;
-    S->state.c_prev[1][2] = t688;
-    S->state.c_prev[2][0] = t689;
-    S->state.c_prev[2][1] = t690;
-    S->state.c_prev[2][2] = t691;
-    S->state.c_prev[3][0] = t692;
-    S->state.c_prev[3][1] = t693;
-    S->state.c_prev[3][2] = t694;
-    S->state.c_prev[4][0] = t695;
-    S->state.c_prev[4][1] = t696;
-    S->state.c_prev[4][2] = t697;
-    S->state.c_prev[5][0] = t698;
-    S->state.c_prev[5][1] = t699;
-    S->state.c_prev[5][2] = t700;
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 191: x = (s["u_prev"] / p["rbf_torque_scale"], s["y_prev"] / p["rbf_speed_scale"], */
+        const float64_t st_u_prev = S->state.u_prev;
+        const float64_t par_rbf_torque_scale = S->params.rbf_torque_scale;
+        const float64_t t28 = st_u_prev / par_rbf_torque_scale;
+        const float64_t st_y_prev = S->state.y_prev;
+        const float64_t par_rbf_speed_scale = S->params.rbf_speed_scale;
+        const float64_t t29 = st_y_prev / par_rbf_speed_scale;
+        /* next state: y_prev: y(k-1), RBF input x2 */
+        S->state.y_prev = in_omega_meas;
 
-    /* outputs */
-    /* torque_cmd: dyno torque command, positive = motoring (load on the DM = -torque_cmd) */
-    out->torque_cmd = t701;
-    /* kp: proportional gain Kp(k) used this sample */
-    out->kp = t635;
-    /* ki: integral gain Ki(k) used this sample */
-    out->ki = t636;
-    /* dydu: RBF estimate of the bench Jacobian dy/du (29) */
-    out->dydu = t702;
-    /* inertia_torque: inertia-emulation part of the adhesion limit (32) */
-    out->inertia_torque = t580;
-    /* adhesion_torque: resistance part of the adhesion limit F_x,max * R_w / G (32) */
-    out->adhesion_torque = t581;
-    /* status: bit flags DYNOGEN_STATUS_* */
-    out->status = u634;
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        const float64_t t30 = in_omega_meas / par_rbf_speed_scale;
+
+        /* snpi_rbf.step line 194: dydu = dydu_n * (p["rbf_speed_scale"] / p["rbf_torque_scale"]) */
+        const float64_t t31 = par_rbf_speed_scale / par_rbf_torque_scale;
+
+        /* snpi_rbf.step line 191: x = (s["u_prev"] / p["rbf_torque_scale"], s["y_prev"] / p["rbf_speed_scale"], */
+        const float64_t st_y_prev2 = S->state.y_prev2;
+        const float64_t t32 = st_y_prev2 / par_rbf_speed_scale;
+        /* next state: y_prev2: y(k-2), RBF input x3 */
+        S->state.y_prev2 = st_y_prev;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 150: dx = [tuple(x[i] - s["c"][j][i] for i in range(len(x))) for j in range(m)] */
+        const float64_t st_c_0_0 = S->state.c[0][0];
+        const float64_t t33 = t28 - st_c_0_0;
+        const float64_t st_c_0_1 = S->state.c[0][1];
+        const float64_t t34 = t29 - st_c_0_1;
+        const float64_t st_c_0_2 = S->state.c[0][2];
+        const float64_t t35 = t32 - st_c_0_2;
+        const float64_t st_c_1_0 = S->state.c[1][0];
+        const float64_t t36 = t28 - st_c_1_0;
+        const float64_t st_c_1_1 = S->state.c[1][1];
+        const float64_t t37 = t29 - st_c_1_1;
+        const float64_t st_c_1_2 = S->state.c[1][2];
+        const float64_t t38 = t32 - st_c_1_2;
+        const float64_t st_c_2_0 = S->state.c[2][0];
+        const float64_t t39 = t28 - st_c_2_0;
+        const float64_t st_c_2_1 = S->state.c[2][1];
+        const float64_t t40 = t29 - st_c_2_1;
+        const float64_t st_c_2_2 = S->state.c[2][2];
+        const float64_t t41 = t32 - st_c_2_2;
+        const float64_t st_c_3_0 = S->state.c[3][0];
+        const float64_t t42 = t28 - st_c_3_0;
+        const float64_t st_c_3_1 = S->state.c[3][1];
+        const float64_t t43 = t29 - st_c_3_1;
+        const float64_t st_c_3_2 = S->state.c[3][2];
+        const float64_t t44 = t32 - st_c_3_2;
+        const float64_t st_c_4_0 = S->state.c[4][0];
+        const float64_t t45 = t28 - st_c_4_0;
+        const float64_t st_c_4_1 = S->state.c[4][1];
+        const float64_t t46 = t29 - st_c_4_1;
+        const float64_t st_c_4_2 = S->state.c[4][2];
+        const float64_t t47 = t32 - st_c_4_2;
+        const float64_t st_c_5_0 = S->state.c[5][0];
+        const float64_t t48 = t28 - st_c_5_0;
+        const float64_t st_c_5_1 = S->state.c[5][1];
+        const float64_t t49 = t29 - st_c_5_1;
+        const float64_t st_c_5_2 = S->state.c[5][2];
+        const float64_t t50 = t32 - st_c_5_2;
+        /* > snpi_rbf.rbf_identify line 152: dist = dx[j][0] * dx[j][0] */
+        const float64_t t51 = t33 * t33;
+        /* > snpi_rbf.rbf_identify line 154: dist = dist + dx[j][i] * dx[j][i] */
+        const float64_t t52 = t34 * t34;
+        const float64_t t53 = t51 + t52;
+        const float64_t t54 = t35 * t35;
+        const float64_t t55 = t53 + t54;
+        /* > snpi_rbf.rbf_identify line 155: bj2 = s["b"][j] * s["b"][j] */
+        const float64_t st_b_0 = S->state.b[0];
+        const float64_t t56 = st_b_0 * st_b_0;
+        /* > (25) snpi_rbf.rbf_identify line 158: h.append(ops.exp(-(dist / (ops.const(2.0) * bj2)))) */
+        const float64_t t57 = 2.0 * t56;
+        const float64_t t58 = t55 / t57;
+        const float64_t t59 = -t58;
+        /* > > elementary.exp line 67: xc = ops.fmin(ops.fmax(x, c(k_.x_min)), c(k_.x_max)) */
+        const bool c60 = ((-708.0) < t59);
+        const float64_t t61 = dynogen_sel_f64(c60, t59, (-708.0));
+        /* > > elementary.exp line 76: return ops.where(x < c(k_.x_min), c(0.0), y * ops.pow2i(k)) */
+        const bool c62 = (t59 < (-708.0));
+        /* > > elementary.exp line 67: xc = ops.fmin(ops.fmax(x, c(k_.x_min)), c(k_.x_max)) */
+        const bool c63 = (t61 < 709.0);
+        const float64_t t64 = dynogen_sel_f64(c63, t61, 709.0);
+        /* > > elementary.exp line 68: k = ops.floor(xc * c(k_.inv_ln2) + c(0.5)) */
+        const float64_t t65 = t64 * 1.4426950408889634;
+        const float64_t t66 = t65 + 0.5;
+        const float64_t t67 = dynogen_floor_inline_f64(t66);
+        /* > > elementary.exp line 69: hi = xc - k * c(k_.ln2_hi) */
+        const float64_t t68 = t67 * 0.6931471803691238;
+        const float64_t t69 = t64 - t68;
+        /* > > elementary.exp line 70: lo = k * c(k_.ln2_lo) */
+        const float64_t t70 = t67 * 1.9082149292705877e-10;
+        /* > > elementary.exp line 76: return ops.where(x < c(k_.x_min), c(0.0), y * ops.pow2i(k)) */
+        const float64_t t71 = dynogen_pow2i_inline_f64(t67);
+        /* > > elementary.exp line 71: r = hi - lo */
+        const float64_t t72 = t69 - t70;
+        /* > > elementary.exp line 72: t = r * r */
+        const float64_t t73 = t72 * t72;
+        /* > > elementary.exp line 74: cr = r - t * (p1 + t * (p2 + t * (p3 + t * (p4 + t * p5)))) */
+        const float64_t t74 = t73 * 4.1381367970572385e-08;
+        const float64_t t75 = (-1.6533902205465252e-06) + t74;
+        const float64_t t76 = t73 * t75;
+        const float64_t t77 = 6.613756321437934e-05 + t76;
+        const float64_t t78 = t73 * t77;
+        const float64_t t79 = (-0.0027777777777015593) + t78;
+        const float64_t t80 = t73 * t79;
+        const float64_t t81 = 0.16666666666666602 + t80;
+        const float64_t t82 = t73 * t81;
+        const float64_t t83 = t72 - t82;
+        /* > > elementary.exp line 75: y = c(1.0) - ((lo - (r * cr) / (c(2.0) - cr)) - hi) */
+        const float64_t t84 = t72 * t83;
+        const float64_t t85 = 2.0 - t83;
+        const float64_t t86 = t84 / t85;
+        const float64_t t87 = t70 - t86;
+        const float64_t t88 = t87 - t69;
+        const float64_t t89 = 1.0 - t88;
+        /* > > elementary.exp line 76: return ops.where(x < c(k_.x_min), c(0.0), y * ops.pow2i(k)) */
+        const float64_t t90 = t89 * t71;
+        const float64_t t91 = dynogen_sel_f64(c62, 0.0, t90);
+        /* > snpi_rbf.rbf_identify line 152: dist = dx[j][0] * dx[j][0] */
+        const float64_t t92 = t36 * t36;
+        /* > snpi_rbf.rbf_identify line 154: dist = dist + dx[j][i] * dx[j][i] */
+        const float64_t t93 = t37 * t37;
+        const float64_t t94 = t92 + t93;
+        const float64_t t95 = t38 * t38;
+        const float64_t t96 = t94 + t95;
+        /* > snpi_rbf.rbf_identify line 155: bj2 = s["b"][j] * s["b"][j] */
+        const float64_t st_b_1 = S->state.b[1];
+        const float64_t t97 = st_b_1 * st_b_1;
+        /* > (25) snpi_rbf.rbf_identify line 158: h.append(ops.exp(-(dist / (ops.const(2.0) * bj2)))) */
+        const float64_t t98 = 2.0 * t97;
+        const float64_t t99 = t96 / t98;
+        const float64_t t100 = -t99;
+        /* > > elementary.exp line 67: xc = ops.fmin(ops.fmax(x, c(k_.x_min)), c(k_.x_max)) */
+        const bool c101 = ((-708.0) < t100);
+        const float64_t t102 = dynogen_sel_f64(c101, t100, (-708.0));
+        /* > > elementary.exp line 76: return ops.where(x < c(k_.x_min), c(0.0), y * ops.pow2i(k)) */
+        const bool c103 = (t100 < (-708.0));
+        /* > > elementary.exp line 67: xc = ops.fmin(ops.fmax(x, c(k_.x_min)), c(k_.x_max)) */
+        const bool c104 = (t102 < 709.0);
+        const float64_t t105 = dynogen_sel_f64(c104, t102, 709.0);
+        /* > > elementary.exp line 68: k = ops.floor(xc * c(k_.inv_ln2) + c(0.5)) */
+        const float64_t t106 = t105 * 1.4426950408889634;
+        const float64_t t107 = t106 + 0.5;
+        const float64_t t108 = dynogen_floor_inline_f64(t107);
+        /* > > elementary.exp line 69: hi = xc - k * c(k_.ln2_hi) */
+        const float64_t t109 = t108 * 0.6931471803691238;
+        const float64_t t110 = t105 - t109;
+        /* > > elementary.exp line 70: lo = k * c(k_.ln2_lo) */
+        const float64_t t111 = t108 * 1.9082149292705877e-10;
+        /* > > elementary.exp line 76: return ops.where(x < c(k_.x_min), c(0.0), y * ops.pow2i(k)) */
+        const float64_t t112 = dynogen_pow2i_inline_f64(t108);
+        /* > > elementary.exp line 71: r = hi - lo */
+        const float64_t t113 = t110 - t111;
+        /* > > elementary.exp line 72: t = r * r */
+        const float64_t t114 = t113 * t113;
+        /* > > elementary.exp line 74: cr = r - t * (p1 + t * (p2 + t * (p3 + t * (p4 + t * p5)))) */
+        const float64_t t115 = t114 * 4.1381367970572385e-08;
+        const float64_t t116 = (-1.6533902205465252e-06) + t115;
+        const float64_t t117 = t114 * t116;
+        const float64_t t118 = 6.613756321437934e-05 + t117;
+        const float64_t t119 = t114 * t118;
+        const float64_t t120 = (-0.0027777777777015593) + t119;
+        const float64_t t121 = t114 * t120;
+        const float64_t t122 = 0.16666666666666602 + t121;
+        const float64_t t123 = t114 * t122;
+        const float64_t t124 = t113 - t123;
+        /* > > elementary.exp line 75: y = c(1.0) - ((lo - (r * cr) / (c(2.0) - cr)) - hi) */
+        const float64_t t125 = t113 * t124;
+        const float64_t t126 = 2.0 - t124;
+        const float64_t t127 = t125 / t126;
+        const float64_t t128 = t111 - t127;
+        const float64_t t129 = t128 - t110;
+        const float64_t t130 = 1.0 - t129;
+        /* > > elementary.exp line 76: return ops.where(x < c(k_.x_min), c(0.0), y * ops.pow2i(k)) */
+        const float64_t t131 = t130 * t112;
+        const float64_t t132 = dynogen_sel_f64(c103, 0.0, t131);
+        /* > snpi_rbf.rbf_identify line 152: dist = dx[j][0] * dx[j][0] */
+        const float64_t t133 = t39 * t39;
+        /* > snpi_rbf.rbf_identify line 154: dist = dist + dx[j][i] * dx[j][i] */
+        const float64_t t134 = t40 * t40;
+        const float64_t t135 = t133 + t134;
+        const float64_t t136 = t41 * t41;
+        const float64_t t137 = t135 + t136;
+        /* > snpi_rbf.rbf_identify line 155: bj2 = s["b"][j] * s["b"][j] */
+        const float64_t st_b_2 = S->state.b[2];
+        const float64_t t138 = st_b_2 * st_b_2;
+        /* > (25) snpi_rbf.rbf_identify line 158: h.append(ops.exp(-(dist / (ops.const(2.0) * bj2)))) */
+        const float64_t t139 = 2.0 * t138;
+        const float64_t t140 = t137 / t139;
+        const float64_t t141 = -t140;
+        /* > > elementary.exp line 67: xc = ops.fmin(ops.fmax(x, c(k_.x_min)), c(k_.x_max)) */
+        const bool c142 = ((-708.0) < t141);
+        const float64_t t143 = dynogen_sel_f64(c142, t141, (-708.0));
+        /* > > elementary.exp line 76: return ops.where(x < c(k_.x_min), c(0.0), y * ops.pow2i(k)) */
+        const bool c144 = (t141 < (-708.0));
+        /* > > elementary.exp line 67: xc = ops.fmin(ops.fmax(x, c(k_.x_min)), c(k_.x_max)) */
+        const bool c145 = (t143 < 709.0);
+        const float64_t t146 = dynogen_sel_f64(c145, t143, 709.0);
+        /* > > elementary.exp line 68: k = ops.floor(xc * c(k_.inv_ln2) + c(0.5)) */
+        const float64_t t147 = t146 * 1.4426950408889634;
+        const float64_t t148 = t147 + 0.5;
+        const float64_t t149 = dynogen_floor_inline_f64(t148);
+        /* > > elementary.exp line 69: hi = xc - k * c(k_.ln2_hi) */
+        const float64_t t150 = t149 * 0.6931471803691238;
+        const float64_t t151 = t146 - t150;
+        /* > > elementary.exp line 70: lo = k * c(k_.ln2_lo) */
+        const float64_t t152 = t149 * 1.9082149292705877e-10;
+        /* > > elementary.exp line 76: return ops.where(x < c(k_.x_min), c(0.0), y * ops.pow2i(k)) */
+        const float64_t t153 = dynogen_pow2i_inline_f64(t149);
+        /* > > elementary.exp line 71: r = hi - lo */
+        const float64_t t154 = t151 - t152;
+        /* > > elementary.exp line 72: t = r * r */
+        const float64_t t155 = t154 * t154;
+        /* > > elementary.exp line 74: cr = r - t * (p1 + t * (p2 + t * (p3 + t * (p4 + t * p5)))) */
+        const float64_t t156 = t155 * 4.1381367970572385e-08;
+        const float64_t t157 = (-1.6533902205465252e-06) + t156;
+        const float64_t t158 = t155 * t157;
+        const float64_t t159 = 6.613756321437934e-05 + t158;
+        const float64_t t160 = t155 * t159;
+        const float64_t t161 = (-0.0027777777777015593) + t160;
+        const float64_t t162 = t155 * t161;
+        const float64_t t163 = 0.16666666666666602 + t162;
+        const float64_t t164 = t155 * t163;
+        const float64_t t165 = t154 - t164;
+        /* > > elementary.exp line 75: y = c(1.0) - ((lo - (r * cr) / (c(2.0) - cr)) - hi) */
+        const float64_t t166 = t154 * t165;
+        const float64_t t167 = 2.0 - t165;
+        const float64_t t168 = t166 / t167;
+        const float64_t t169 = t152 - t168;
+        const float64_t t170 = t169 - t151;
+        const float64_t t171 = 1.0 - t170;
+        /* > > elementary.exp line 76: return ops.where(x < c(k_.x_min), c(0.0), y * ops.pow2i(k)) */
+        const float64_t t172 = t171 * t153;
+        const float64_t t173 = dynogen_sel_f64(c144, 0.0, t172);
+        /* > snpi_rbf.rbf_identify line 152: dist = dx[j][0] * dx[j][0] */
+        const float64_t t174 = t42 * t42;
+        /* > snpi_rbf.rbf_identify line 154: dist = dist + dx[j][i] * dx[j][i] */
+        const float64_t t175 = t43 * t43;
+        const float64_t t176 = t174 + t175;
+        const float64_t t177 = t44 * t44;
+        const float64_t t178 = t176 + t177;
+        /* > snpi_rbf.rbf_identify line 155: bj2 = s["b"][j] * s["b"][j] */
+        const float64_t st_b_3 = S->state.b[3];
+        const float64_t t179 = st_b_3 * st_b_3;
+        /* > (25) snpi_rbf.rbf_identify line 158: h.append(ops.exp(-(dist / (ops.const(2.0) * bj2)))) */
+        const float64_t t180 = 2.0 * t179;
+        const float64_t t181 = t178 / t180;
+        const float64_t t182 = -t181;
+        /* > > elementary.exp line 67: xc = ops.fmin(ops.fmax(x, c(k_.x_min)), c(k_.x_max)) */
+        const bool c183 = ((-708.0) < t182);
+        const float64_t t184 = dynogen_sel_f64(c183, t182, (-708.0));
+        /* > > elementary.exp line 76: return ops.where(x < c(k_.x_min), c(0.0), y * ops.pow2i(k)) */
+        const bool c185 = (t182 < (-708.0));
+        /* > > elementary.exp line 67: xc = ops.fmin(ops.fmax(x, c(k_.x_min)), c(k_.x_max)) */
+        const bool c186 = (t184 < 709.0);
+        const float64_t t187 = dynogen_sel_f64(c186, t184, 709.0);
+        /* > > elementary.exp line 68: k = ops.floor(xc * c(k_.inv_ln2) + c(0.5)) */
+        const float64_t t188 = t187 * 1.4426950408889634;
+        const float64_t t189 = t188 + 0.5;
+        const float64_t t190 = dynogen_floor_inline_f64(t189);
+        /* > > elementary.exp line 69: hi = xc - k * c(k_.ln2_hi) */
+        const float64_t t191 = t190 * 0.6931471803691238;
+        const float64_t t192 = t187 - t191;
+        /* > > elementary.exp line 70: lo = k * c(k_.ln2_lo) */
+        const float64_t t193 = t190 * 1.9082149292705877e-10;
+        /* > > elementary.exp line 76: return ops.where(x < c(k_.x_min), c(0.0), y * ops.pow2i(k)) */
+        const float64_t t194 = dynogen_pow2i_inline_f64(t190);
+        /* > > elementary.exp line 71: r = hi - lo */
+        const float64_t t195 = t192 - t193;
+        /* > > elementary.exp line 72: t = r * r */
+        const float64_t t196 = t195 * t195;
+        /* > > elementary.exp line 74: cr = r - t * (p1 + t * (p2 + t * (p3 + t * (p4 + t * p5)))) */
+        const float64_t t197 = t196 * 4.1381367970572385e-08;
+        const float64_t t198 = (-1.6533902205465252e-06) + t197;
+        const float64_t t199 = t196 * t198;
+        const float64_t t200 = 6.613756321437934e-05 + t199;
+        const float64_t t201 = t196 * t200;
+        const float64_t t202 = (-0.0027777777777015593) + t201;
+        const float64_t t203 = t196 * t202;
+        const float64_t t204 = 0.16666666666666602 + t203;
+        const float64_t t205 = t196 * t204;
+        const float64_t t206 = t195 - t205;
+        /* > > elementary.exp line 75: y = c(1.0) - ((lo - (r * cr) / (c(2.0) - cr)) - hi) */
+        const float64_t t207 = t195 * t206;
+        const float64_t t208 = 2.0 - t206;
+        const float64_t t209 = t207 / t208;
+        const float64_t t210 = t193 - t209;
+        const float64_t t211 = t210 - t192;
+        const float64_t t212 = 1.0 - t211;
+        /* > > elementary.exp line 76: return ops.where(x < c(k_.x_min), c(0.0), y * ops.pow2i(k)) */
+        const float64_t t213 = t212 * t194;
+        const float64_t t214 = dynogen_sel_f64(c185, 0.0, t213);
+        /* > snpi_rbf.rbf_identify line 152: dist = dx[j][0] * dx[j][0] */
+        const float64_t t215 = t45 * t45;
+        /* > snpi_rbf.rbf_identify line 154: dist = dist + dx[j][i] * dx[j][i] */
+        const float64_t t216 = t46 * t46;
+        const float64_t t217 = t215 + t216;
+        const float64_t t218 = t47 * t47;
+        const float64_t t219 = t217 + t218;
+        /* > snpi_rbf.rbf_identify line 155: bj2 = s["b"][j] * s["b"][j] */
+        const float64_t st_b_4 = S->state.b[4];
+        const float64_t t220 = st_b_4 * st_b_4;
+        /* > (25) snpi_rbf.rbf_identify line 158: h.append(ops.exp(-(dist / (ops.const(2.0) * bj2)))) */
+        const float64_t t221 = 2.0 * t220;
+        const float64_t t222 = t219 / t221;
+        const float64_t t223 = -t222;
+        /* > > elementary.exp line 67: xc = ops.fmin(ops.fmax(x, c(k_.x_min)), c(k_.x_max)) */
+        const bool c224 = ((-708.0) < t223);
+        const float64_t t225 = dynogen_sel_f64(c224, t223, (-708.0));
+        /* > > elementary.exp line 76: return ops.where(x < c(k_.x_min), c(0.0), y * ops.pow2i(k)) */
+        const bool c226 = (t223 < (-708.0));
+        /* > > elementary.exp line 67: xc = ops.fmin(ops.fmax(x, c(k_.x_min)), c(k_.x_max)) */
+        const bool c227 = (t225 < 709.0);
+        const float64_t t228 = dynogen_sel_f64(c227, t225, 709.0);
+        /* > > elementary.exp line 68: k = ops.floor(xc * c(k_.inv_ln2) + c(0.5)) */
+        const float64_t t229 = t228 * 1.4426950408889634;
+        const float64_t t230 = t229 + 0.5;
+        const float64_t t231 = dynogen_floor_inline_f64(t230);
+        /* > > elementary.exp line 69: hi = xc - k * c(k_.ln2_hi) */
+        const float64_t t232 = t231 * 0.6931471803691238;
+        const float64_t t233 = t228 - t232;
+        /* > > elementary.exp line 70: lo = k * c(k_.ln2_lo) */
+        const float64_t t234 = t231 * 1.9082149292705877e-10;
+        /* > > elementary.exp line 76: return ops.where(x < c(k_.x_min), c(0.0), y * ops.pow2i(k)) */
+        const float64_t t235 = dynogen_pow2i_inline_f64(t231);
+        /* > > elementary.exp line 71: r = hi - lo */
+        const float64_t t236 = t233 - t234;
+        /* > > elementary.exp line 72: t = r * r */
+        const float64_t t237 = t236 * t236;
+        /* > > elementary.exp line 74: cr = r - t * (p1 + t * (p2 + t * (p3 + t * (p4 + t * p5)))) */
+        const float64_t t238 = t237 * 4.1381367970572385e-08;
+        const float64_t t239 = (-1.6533902205465252e-06) + t238;
+        const float64_t t240 = t237 * t239;
+        const float64_t t241 = 6.613756321437934e-05 + t240;
+        const float64_t t242 = t237 * t241;
+        const float64_t t243 = (-0.0027777777777015593) + t242;
+        const float64_t t244 = t237 * t243;
+        const float64_t t245 = 0.16666666666666602 + t244;
+        const float64_t t246 = t237 * t245;
+        const float64_t t247 = t236 - t246;
+        /* > > elementary.exp line 75: y = c(1.0) - ((lo - (r * cr) / (c(2.0) - cr)) - hi) */
+        const float64_t t248 = t236 * t247;
+        const float64_t t249 = 2.0 - t247;
+        const float64_t t250 = t248 / t249;
+        const float64_t t251 = t234 - t250;
+        const float64_t t252 = t251 - t233;
+        const float64_t t253 = 1.0 - t252;
+        /* > > elementary.exp line 76: return ops.where(x < c(k_.x_min), c(0.0), y * ops.pow2i(k)) */
+        const float64_t t254 = t253 * t235;
+        const float64_t t255 = dynogen_sel_f64(c226, 0.0, t254);
+        /* > snpi_rbf.rbf_identify line 152: dist = dx[j][0] * dx[j][0] */
+        const float64_t t256 = t48 * t48;
+        /* > snpi_rbf.rbf_identify line 154: dist = dist + dx[j][i] * dx[j][i] */
+        const float64_t t257 = t49 * t49;
+        const float64_t t258 = t256 + t257;
+        const float64_t t259 = t50 * t50;
+        const float64_t t260 = t258 + t259;
+        /* > snpi_rbf.rbf_identify line 155: bj2 = s["b"][j] * s["b"][j] */
+        const float64_t st_b_5 = S->state.b[5];
+        const float64_t t261 = st_b_5 * st_b_5;
+        /* > (25) snpi_rbf.rbf_identify line 158: h.append(ops.exp(-(dist / (ops.const(2.0) * bj2)))) */
+        const float64_t t262 = 2.0 * t261;
+        const float64_t t263 = t260 / t262;
+        const float64_t t264 = -t263;
+        /* > > elementary.exp line 67: xc = ops.fmin(ops.fmax(x, c(k_.x_min)), c(k_.x_max)) */
+        const bool c265 = ((-708.0) < t264);
+        const float64_t t266 = dynogen_sel_f64(c265, t264, (-708.0));
+        /* > > elementary.exp line 76: return ops.where(x < c(k_.x_min), c(0.0), y * ops.pow2i(k)) */
+        const bool c267 = (t264 < (-708.0));
+        /* > > elementary.exp line 67: xc = ops.fmin(ops.fmax(x, c(k_.x_min)), c(k_.x_max)) */
+        const bool c268 = (t266 < 709.0);
+        const float64_t t269 = dynogen_sel_f64(c268, t266, 709.0);
+        /* > > elementary.exp line 68: k = ops.floor(xc * c(k_.inv_ln2) + c(0.5)) */
+        const float64_t t270 = t269 * 1.4426950408889634;
+        const float64_t t271 = t270 + 0.5;
+        const float64_t t272 = dynogen_floor_inline_f64(t271);
+        /* > > elementary.exp line 69: hi = xc - k * c(k_.ln2_hi) */
+        const float64_t t273 = t272 * 0.6931471803691238;
+        const float64_t t274 = t269 - t273;
+        /* > > elementary.exp line 70: lo = k * c(k_.ln2_lo) */
+        const float64_t t275 = t272 * 1.9082149292705877e-10;
+        /* > > elementary.exp line 76: return ops.where(x < c(k_.x_min), c(0.0), y * ops.pow2i(k)) */
+        const float64_t t276 = dynogen_pow2i_inline_f64(t272);
+        /* > > elementary.exp line 71: r = hi - lo */
+        const float64_t t277 = t274 - t275;
+        /* > > elementary.exp line 72: t = r * r */
+        const float64_t t278 = t277 * t277;
+        /* > > elementary.exp line 74: cr = r - t * (p1 + t * (p2 + t * (p3 + t * (p4 + t * p5)))) */
+        const float64_t t279 = t278 * 4.1381367970572385e-08;
+        const float64_t t280 = (-1.6533902205465252e-06) + t279;
+        const float64_t t281 = t278 * t280;
+        const float64_t t282 = 6.613756321437934e-05 + t281;
+        const float64_t t283 = t278 * t282;
+        const float64_t t284 = (-0.0027777777777015593) + t283;
+        const float64_t t285 = t278 * t284;
+        const float64_t t286 = 0.16666666666666602 + t285;
+        const float64_t t287 = t278 * t286;
+        const float64_t t288 = t277 - t287;
+        /* > > elementary.exp line 75: y = c(1.0) - ((lo - (r * cr) / (c(2.0) - cr)) - hi) */
+        const float64_t t289 = t277 * t288;
+        const float64_t t290 = 2.0 - t288;
+        const float64_t t291 = t289 / t290;
+        const float64_t t292 = t275 - t291;
+        const float64_t t293 = t292 - t274;
+        const float64_t t294 = 1.0 - t293;
+        /* > > elementary.exp line 76: return ops.where(x < c(k_.x_min), c(0.0), y * ops.pow2i(k)) */
+        const float64_t t295 = t294 * t276;
+        const float64_t t296 = dynogen_sel_f64(c267, 0.0, t295);
+        /* > snpi_rbf.rbf_identify line 159: ym = s["w"][0] * h[0] */
+        const float64_t st_w_0 = S->state.w[0];
+        const float64_t t297 = st_w_0 * t91;
+        /* > (26) snpi_rbf.rbf_identify line 161: ym = ym + s["w"][j] * h[j] */
+        const float64_t st_w_1 = S->state.w[1];
+        const float64_t t298 = st_w_1 * t132;
+        const float64_t t299 = t297 + t298;
+        const float64_t st_w_2 = S->state.w[2];
+        const float64_t t300 = st_w_2 * t173;
+        const float64_t t301 = t299 + t300;
+        const float64_t st_w_3 = S->state.w[3];
+        const float64_t t302 = st_w_3 * t214;
+        const float64_t t303 = t301 + t302;
+        const float64_t st_w_4 = S->state.w[4];
+        const float64_t t304 = st_w_4 * t255;
+        const float64_t t305 = t303 + t304;
+        const float64_t st_w_5 = S->state.w[5];
+        const float64_t t306 = st_w_5 * t296;
+        const float64_t t307 = t305 + t306;
+        /* > snpi_rbf.rbf_identify line 162: err = yout - ym */
+        const float64_t t308 = t30 - t307;
+        /* > (27) snpi_rbf.rbf_identify line 166: w_new.append(wj + eta_rbf * err * h[j] + alpha * (wj - s["w_prev"][j])) */
+        const float64_t par_eta_rbf = S->params.eta_rbf;
+        const float64_t t309 = par_eta_rbf * t308;
+        const float64_t t310 = t309 * t91;
+        const float64_t t311 = st_w_0 + t310;
+        const float64_t st_w_prev_0 = S->state.w_prev[0];
+        const float64_t t312 = st_w_0 - st_w_prev_0;
+        /* next state: w_prev: w_j(k-2), momentum term of (27) */
+        S->state.w_prev[0] = st_w_0;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 167: g = err * wj * h[j] / b2[j] */
+        const float64_t t313 = t308 * st_w_0;
+        const float64_t t314 = t313 * t91;
+        const float64_t t315 = t314 / t56;
+        /* > (28) snpi_rbf.rbf_identify line 168: db = g * d2[j] / bj */
+        const float64_t t316 = t315 * t55;
+        const float64_t t317 = t316 / st_b_0;
+        /* > snpi_rbf.rbf_identify line 169: b_next = bj + eta_rbf * db + alpha * (bj - s["b_prev"][j]) */
+        const float64_t t318 = par_eta_rbf * t317;
+        const float64_t t319 = st_b_0 + t318;
+        /* > (28) snpi_rbf.rbf_identify line 173: dc = g * dx[j][i] */
+        const float64_t t320 = t315 * t33;
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t t321 = par_eta_rbf * t320;
+        const float64_t t322 = st_c_0_0 + t321;
+        /* > (28) snpi_rbf.rbf_identify line 173: dc = g * dx[j][i] */
+        const float64_t t323 = t315 * t34;
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t t324 = par_eta_rbf * t323;
+        const float64_t t325 = st_c_0_1 + t324;
+        /* > (28) snpi_rbf.rbf_identify line 173: dc = g * dx[j][i] */
+        const float64_t t326 = t315 * t35;
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t t327 = par_eta_rbf * t326;
+        const float64_t t328 = st_c_0_2 + t327;
+        /* > (27) snpi_rbf.rbf_identify line 166: w_new.append(wj + eta_rbf * err * h[j] + alpha * (wj - s["w_prev"][j])) */
+        const float64_t par_alpha = S->params.alpha;
+        const float64_t t329 = par_alpha * t312;
+        const float64_t t330 = t311 + t329;
+        /* next state: w: RBF output weights w_j(k-1) */
+        S->state.w[0] = t330;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 176: dydu = w_new[0] * h[0] * (c_new[0][0] - x[0]) / (b_new[0] * b_new[0]) */
+        const float64_t t331 = t330 * t91;
+        /* > snpi_rbf.rbf_identify line 169: b_next = bj + eta_rbf * db + alpha * (bj - s["b_prev"][j]) */
+        const float64_t st_b_prev_0 = S->state.b_prev[0];
+        const float64_t t332 = st_b_0 - st_b_prev_0;
+        /* next state: b_prev: b_j(k-2), momentum term of (28) */
+        S->state.b_prev[0] = st_b_0;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 169: b_next = bj + eta_rbf * db + alpha * (bj - s["b_prev"][j]) */
+        const float64_t t333 = par_alpha * t332;
+        const float64_t t334 = t319 + t333;
+        /* > snpi_rbf.rbf_identify line 170: b_new.append(ops.fmax(b_next, p["rbf_base_width_min"])) */
+        const float64_t par_rbf_base_width_min = S->params.rbf_base_width_min;
+        const bool c335 = (par_rbf_base_width_min < t334);
+        const float64_t t336 = dynogen_sel_f64(c335, t334, par_rbf_base_width_min);
+        /* next state: b: RBF base widths b_j(k-1) */
+        S->state.b[0] = t336;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 176: dydu = w_new[0] * h[0] * (c_new[0][0] - x[0]) / (b_new[0] * b_new[0]) */
+        const float64_t t337 = t336 * t336;
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t st_c_prev_0_0 = S->state.c_prev[0][0];
+        const float64_t t338 = st_c_0_0 - st_c_prev_0_0;
+        /* next state: c_prev: c_ji(k-2), momentum term of (28) */
+        S->state.c_prev[0][0] = st_c_0_0;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t t339 = par_alpha * t338;
+        const float64_t t340 = t322 + t339;
+        /* next state: c: RBF centres c_ji(k-1), node j, input i */
+        S->state.c[0][0] = t340;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 176: dydu = w_new[0] * h[0] * (c_new[0][0] - x[0]) / (b_new[0] * b_new[0]) */
+        const float64_t t341 = t340 - t28;
+        const float64_t t342 = t331 * t341;
+        const float64_t t343 = t342 / t337;
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t st_c_prev_0_1 = S->state.c_prev[0][1];
+        const float64_t t344 = st_c_0_1 - st_c_prev_0_1;
+        /* next state: c_prev: c_ji(k-2), momentum term of (28) */
+        S->state.c_prev[0][1] = st_c_0_1;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t t345 = par_alpha * t344;
+        const float64_t t346 = t325 + t345;
+        /* next state: c: RBF centres c_ji(k-1), node j, input i */
+        S->state.c[0][1] = t346;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t st_c_prev_0_2 = S->state.c_prev[0][2];
+        const float64_t t347 = st_c_0_2 - st_c_prev_0_2;
+        /* next state: c_prev: c_ji(k-2), momentum term of (28) */
+        S->state.c_prev[0][2] = st_c_0_2;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t t348 = par_alpha * t347;
+        const float64_t t349 = t328 + t348;
+        /* next state: c: RBF centres c_ji(k-1), node j, input i */
+        S->state.c[0][2] = t349;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > (27) snpi_rbf.rbf_identify line 166: w_new.append(wj + eta_rbf * err * h[j] + alpha * (wj - s["w_prev"][j])) */
+        const float64_t t350 = t309 * t132;
+        const float64_t t351 = st_w_1 + t350;
+        const float64_t st_w_prev_1 = S->state.w_prev[1];
+        const float64_t t352 = st_w_1 - st_w_prev_1;
+        /* next state: w_prev: w_j(k-2), momentum term of (27) */
+        S->state.w_prev[1] = st_w_1;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > (27) snpi_rbf.rbf_identify line 166: w_new.append(wj + eta_rbf * err * h[j] + alpha * (wj - s["w_prev"][j])) */
+        const float64_t t353 = par_alpha * t352;
+        const float64_t t354 = t351 + t353;
+        /* next state: w: RBF output weights w_j(k-1) */
+        S->state.w[1] = t354;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 167: g = err * wj * h[j] / b2[j] */
+        const float64_t t355 = t308 * st_w_1;
+        const float64_t t356 = t355 * t132;
+        const float64_t t357 = t356 / t97;
+        /* > (28) snpi_rbf.rbf_identify line 168: db = g * d2[j] / bj */
+        const float64_t t358 = t357 * t96;
+        const float64_t t359 = t358 / st_b_1;
+        /* > snpi_rbf.rbf_identify line 169: b_next = bj + eta_rbf * db + alpha * (bj - s["b_prev"][j]) */
+        const float64_t t360 = par_eta_rbf * t359;
+        const float64_t t361 = st_b_1 + t360;
+        /* > (28) snpi_rbf.rbf_identify line 173: dc = g * dx[j][i] */
+        const float64_t t362 = t357 * t36;
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t t363 = par_eta_rbf * t362;
+        const float64_t t364 = st_c_1_0 + t363;
+        /* > (28) snpi_rbf.rbf_identify line 173: dc = g * dx[j][i] */
+        const float64_t t365 = t357 * t37;
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t t366 = par_eta_rbf * t365;
+        const float64_t t367 = st_c_1_1 + t366;
+        /* > (28) snpi_rbf.rbf_identify line 173: dc = g * dx[j][i] */
+        const float64_t t368 = t357 * t38;
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t t369 = par_eta_rbf * t368;
+        const float64_t t370 = st_c_1_2 + t369;
+        /* > (29) snpi_rbf.rbf_identify line 178: dydu = dydu + w_new[j] * h[j] * (c_new[j][0] - x[0]) / (b_new[j] * b_new[j]) */
+        const float64_t t371 = t354 * t132;
+        /* > snpi_rbf.rbf_identify line 169: b_next = bj + eta_rbf * db + alpha * (bj - s["b_prev"][j]) */
+        const float64_t st_b_prev_1 = S->state.b_prev[1];
+        const float64_t t372 = st_b_1 - st_b_prev_1;
+        /* next state: b_prev: b_j(k-2), momentum term of (28) */
+        S->state.b_prev[1] = st_b_1;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 169: b_next = bj + eta_rbf * db + alpha * (bj - s["b_prev"][j]) */
+        const float64_t t373 = par_alpha * t372;
+        const float64_t t374 = t361 + t373;
+        /* > snpi_rbf.rbf_identify line 170: b_new.append(ops.fmax(b_next, p["rbf_base_width_min"])) */
+        const bool c375 = (par_rbf_base_width_min < t374);
+        const float64_t t376 = dynogen_sel_f64(c375, t374, par_rbf_base_width_min);
+        /* next state: b: RBF base widths b_j(k-1) */
+        S->state.b[1] = t376;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > (29) snpi_rbf.rbf_identify line 178: dydu = dydu + w_new[j] * h[j] * (c_new[j][0] - x[0]) / (b_new[j] * b_new[j]) */
+        const float64_t t377 = t376 * t376;
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t st_c_prev_1_0 = S->state.c_prev[1][0];
+        const float64_t t378 = st_c_1_0 - st_c_prev_1_0;
+        /* next state: c_prev: c_ji(k-2), momentum term of (28) */
+        S->state.c_prev[1][0] = st_c_1_0;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t t379 = par_alpha * t378;
+        const float64_t t380 = t364 + t379;
+        /* next state: c: RBF centres c_ji(k-1), node j, input i */
+        S->state.c[1][0] = t380;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > (29) snpi_rbf.rbf_identify line 178: dydu = dydu + w_new[j] * h[j] * (c_new[j][0] - x[0]) / (b_new[j] * b_new[j]) */
+        const float64_t t381 = t380 - t28;
+        const float64_t t382 = t371 * t381;
+        const float64_t t383 = t382 / t377;
+        const float64_t t384 = t343 + t383;
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t st_c_prev_1_1 = S->state.c_prev[1][1];
+        const float64_t t385 = st_c_1_1 - st_c_prev_1_1;
+        /* next state: c_prev: c_ji(k-2), momentum term of (28) */
+        S->state.c_prev[1][1] = st_c_1_1;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t t386 = par_alpha * t385;
+        const float64_t t387 = t367 + t386;
+        /* next state: c: RBF centres c_ji(k-1), node j, input i */
+        S->state.c[1][1] = t387;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t st_c_prev_1_2 = S->state.c_prev[1][2];
+        const float64_t t388 = st_c_1_2 - st_c_prev_1_2;
+        /* next state: c_prev: c_ji(k-2), momentum term of (28) */
+        S->state.c_prev[1][2] = st_c_1_2;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t t389 = par_alpha * t388;
+        const float64_t t390 = t370 + t389;
+        /* next state: c: RBF centres c_ji(k-1), node j, input i */
+        S->state.c[1][2] = t390;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > (27) snpi_rbf.rbf_identify line 166: w_new.append(wj + eta_rbf * err * h[j] + alpha * (wj - s["w_prev"][j])) */
+        const float64_t t391 = t309 * t173;
+        const float64_t t392 = st_w_2 + t391;
+        const float64_t st_w_prev_2 = S->state.w_prev[2];
+        const float64_t t393 = st_w_2 - st_w_prev_2;
+        /* next state: w_prev: w_j(k-2), momentum term of (27) */
+        S->state.w_prev[2] = st_w_2;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > (27) snpi_rbf.rbf_identify line 166: w_new.append(wj + eta_rbf * err * h[j] + alpha * (wj - s["w_prev"][j])) */
+        const float64_t t394 = par_alpha * t393;
+        const float64_t t395 = t392 + t394;
+        /* next state: w: RBF output weights w_j(k-1) */
+        S->state.w[2] = t395;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 167: g = err * wj * h[j] / b2[j] */
+        const float64_t t396 = t308 * st_w_2;
+        const float64_t t397 = t396 * t173;
+        const float64_t t398 = t397 / t138;
+        /* > (28) snpi_rbf.rbf_identify line 168: db = g * d2[j] / bj */
+        const float64_t t399 = t398 * t137;
+        const float64_t t400 = t399 / st_b_2;
+        /* > snpi_rbf.rbf_identify line 169: b_next = bj + eta_rbf * db + alpha * (bj - s["b_prev"][j]) */
+        const float64_t t401 = par_eta_rbf * t400;
+        const float64_t t402 = st_b_2 + t401;
+        /* > (28) snpi_rbf.rbf_identify line 173: dc = g * dx[j][i] */
+        const float64_t t403 = t398 * t39;
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t t404 = par_eta_rbf * t403;
+        const float64_t t405 = st_c_2_0 + t404;
+        /* > (28) snpi_rbf.rbf_identify line 173: dc = g * dx[j][i] */
+        const float64_t t406 = t398 * t40;
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t t407 = par_eta_rbf * t406;
+        const float64_t t408 = st_c_2_1 + t407;
+        /* > (28) snpi_rbf.rbf_identify line 173: dc = g * dx[j][i] */
+        const float64_t t409 = t398 * t41;
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t t410 = par_eta_rbf * t409;
+        const float64_t t411 = st_c_2_2 + t410;
+        /* > (29) snpi_rbf.rbf_identify line 178: dydu = dydu + w_new[j] * h[j] * (c_new[j][0] - x[0]) / (b_new[j] * b_new[j]) */
+        const float64_t t412 = t395 * t173;
+        /* > snpi_rbf.rbf_identify line 169: b_next = bj + eta_rbf * db + alpha * (bj - s["b_prev"][j]) */
+        const float64_t st_b_prev_2 = S->state.b_prev[2];
+        const float64_t t413 = st_b_2 - st_b_prev_2;
+        /* next state: b_prev: b_j(k-2), momentum term of (28) */
+        S->state.b_prev[2] = st_b_2;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 169: b_next = bj + eta_rbf * db + alpha * (bj - s["b_prev"][j]) */
+        const float64_t t414 = par_alpha * t413;
+        const float64_t t415 = t402 + t414;
+        /* > snpi_rbf.rbf_identify line 170: b_new.append(ops.fmax(b_next, p["rbf_base_width_min"])) */
+        const bool c416 = (par_rbf_base_width_min < t415);
+        const float64_t t417 = dynogen_sel_f64(c416, t415, par_rbf_base_width_min);
+        /* next state: b: RBF base widths b_j(k-1) */
+        S->state.b[2] = t417;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > (29) snpi_rbf.rbf_identify line 178: dydu = dydu + w_new[j] * h[j] * (c_new[j][0] - x[0]) / (b_new[j] * b_new[j]) */
+        const float64_t t418 = t417 * t417;
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t st_c_prev_2_0 = S->state.c_prev[2][0];
+        const float64_t t419 = st_c_2_0 - st_c_prev_2_0;
+        /* next state: c_prev: c_ji(k-2), momentum term of (28) */
+        S->state.c_prev[2][0] = st_c_2_0;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t t420 = par_alpha * t419;
+        const float64_t t421 = t405 + t420;
+        /* next state: c: RBF centres c_ji(k-1), node j, input i */
+        S->state.c[2][0] = t421;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > (29) snpi_rbf.rbf_identify line 178: dydu = dydu + w_new[j] * h[j] * (c_new[j][0] - x[0]) / (b_new[j] * b_new[j]) */
+        const float64_t t422 = t421 - t28;
+        const float64_t t423 = t412 * t422;
+        const float64_t t424 = t423 / t418;
+        const float64_t t425 = t384 + t424;
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t st_c_prev_2_1 = S->state.c_prev[2][1];
+        const float64_t t426 = st_c_2_1 - st_c_prev_2_1;
+        /* next state: c_prev: c_ji(k-2), momentum term of (28) */
+        S->state.c_prev[2][1] = st_c_2_1;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t t427 = par_alpha * t426;
+        const float64_t t428 = t408 + t427;
+        /* next state: c: RBF centres c_ji(k-1), node j, input i */
+        S->state.c[2][1] = t428;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t st_c_prev_2_2 = S->state.c_prev[2][2];
+        const float64_t t429 = st_c_2_2 - st_c_prev_2_2;
+        /* next state: c_prev: c_ji(k-2), momentum term of (28) */
+        S->state.c_prev[2][2] = st_c_2_2;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t t430 = par_alpha * t429;
+        const float64_t t431 = t411 + t430;
+        /* next state: c: RBF centres c_ji(k-1), node j, input i */
+        S->state.c[2][2] = t431;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > (27) snpi_rbf.rbf_identify line 166: w_new.append(wj + eta_rbf * err * h[j] + alpha * (wj - s["w_prev"][j])) */
+        const float64_t t432 = t309 * t214;
+        const float64_t t433 = st_w_3 + t432;
+        const float64_t st_w_prev_3 = S->state.w_prev[3];
+        const float64_t t434 = st_w_3 - st_w_prev_3;
+        /* next state: w_prev: w_j(k-2), momentum term of (27) */
+        S->state.w_prev[3] = st_w_3;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > (27) snpi_rbf.rbf_identify line 166: w_new.append(wj + eta_rbf * err * h[j] + alpha * (wj - s["w_prev"][j])) */
+        const float64_t t435 = par_alpha * t434;
+        const float64_t t436 = t433 + t435;
+        /* next state: w: RBF output weights w_j(k-1) */
+        S->state.w[3] = t436;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 167: g = err * wj * h[j] / b2[j] */
+        const float64_t t437 = t308 * st_w_3;
+        const float64_t t438 = t437 * t214;
+        const float64_t t439 = t438 / t179;
+        /* > (28) snpi_rbf.rbf_identify line 168: db = g * d2[j] / bj */
+        const float64_t t440 = t439 * t178;
+        const float64_t t441 = t440 / st_b_3;
+        /* > snpi_rbf.rbf_identify line 169: b_next = bj + eta_rbf * db + alpha * (bj - s["b_prev"][j]) */
+        const float64_t t442 = par_eta_rbf * t441;
+        const float64_t t443 = st_b_3 + t442;
+        /* > (28) snpi_rbf.rbf_identify line 173: dc = g * dx[j][i] */
+        const float64_t t444 = t439 * t42;
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t t445 = par_eta_rbf * t444;
+        const float64_t t446 = st_c_3_0 + t445;
+        /* > (28) snpi_rbf.rbf_identify line 173: dc = g * dx[j][i] */
+        const float64_t t447 = t439 * t43;
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t t448 = par_eta_rbf * t447;
+        const float64_t t449 = st_c_3_1 + t448;
+        /* > (28) snpi_rbf.rbf_identify line 173: dc = g * dx[j][i] */
+        const float64_t t450 = t439 * t44;
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t t451 = par_eta_rbf * t450;
+        const float64_t t452 = st_c_3_2 + t451;
+        /* > (29) snpi_rbf.rbf_identify line 178: dydu = dydu + w_new[j] * h[j] * (c_new[j][0] - x[0]) / (b_new[j] * b_new[j]) */
+        const float64_t t453 = t436 * t214;
+        /* > snpi_rbf.rbf_identify line 169: b_next = bj + eta_rbf * db + alpha * (bj - s["b_prev"][j]) */
+        const float64_t st_b_prev_3 = S->state.b_prev[3];
+        const float64_t t454 = st_b_3 - st_b_prev_3;
+        /* next state: b_prev: b_j(k-2), momentum term of (28) */
+        S->state.b_prev[3] = st_b_3;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 169: b_next = bj + eta_rbf * db + alpha * (bj - s["b_prev"][j]) */
+        const float64_t t455 = par_alpha * t454;
+        const float64_t t456 = t443 + t455;
+        /* > snpi_rbf.rbf_identify line 170: b_new.append(ops.fmax(b_next, p["rbf_base_width_min"])) */
+        const bool c457 = (par_rbf_base_width_min < t456);
+        const float64_t t458 = dynogen_sel_f64(c457, t456, par_rbf_base_width_min);
+        /* next state: b: RBF base widths b_j(k-1) */
+        S->state.b[3] = t458;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > (29) snpi_rbf.rbf_identify line 178: dydu = dydu + w_new[j] * h[j] * (c_new[j][0] - x[0]) / (b_new[j] * b_new[j]) */
+        const float64_t t459 = t458 * t458;
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t st_c_prev_3_0 = S->state.c_prev[3][0];
+        const float64_t t460 = st_c_3_0 - st_c_prev_3_0;
+        /* next state: c_prev: c_ji(k-2), momentum term of (28) */
+        S->state.c_prev[3][0] = st_c_3_0;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t t461 = par_alpha * t460;
+        const float64_t t462 = t446 + t461;
+        /* next state: c: RBF centres c_ji(k-1), node j, input i */
+        S->state.c[3][0] = t462;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > (29) snpi_rbf.rbf_identify line 178: dydu = dydu + w_new[j] * h[j] * (c_new[j][0] - x[0]) / (b_new[j] * b_new[j]) */
+        const float64_t t463 = t462 - t28;
+        const float64_t t464 = t453 * t463;
+        const float64_t t465 = t464 / t459;
+        const float64_t t466 = t425 + t465;
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t st_c_prev_3_1 = S->state.c_prev[3][1];
+        const float64_t t467 = st_c_3_1 - st_c_prev_3_1;
+        /* next state: c_prev: c_ji(k-2), momentum term of (28) */
+        S->state.c_prev[3][1] = st_c_3_1;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t t468 = par_alpha * t467;
+        const float64_t t469 = t449 + t468;
+        /* next state: c: RBF centres c_ji(k-1), node j, input i */
+        S->state.c[3][1] = t469;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t st_c_prev_3_2 = S->state.c_prev[3][2];
+        const float64_t t470 = st_c_3_2 - st_c_prev_3_2;
+        /* next state: c_prev: c_ji(k-2), momentum term of (28) */
+        S->state.c_prev[3][2] = st_c_3_2;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t t471 = par_alpha * t470;
+        const float64_t t472 = t452 + t471;
+        /* next state: c: RBF centres c_ji(k-1), node j, input i */
+        S->state.c[3][2] = t472;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > (27) snpi_rbf.rbf_identify line 166: w_new.append(wj + eta_rbf * err * h[j] + alpha * (wj - s["w_prev"][j])) */
+        const float64_t t473 = t309 * t255;
+        const float64_t t474 = st_w_4 + t473;
+        const float64_t t475 = t309 * t296;
+        const float64_t t476 = st_w_5 + t475;
+        const float64_t st_w_prev_4 = S->state.w_prev[4];
+        const float64_t t477 = st_w_4 - st_w_prev_4;
+        /* next state: w_prev: w_j(k-2), momentum term of (27) */
+        S->state.w_prev[4] = st_w_4;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > (27) snpi_rbf.rbf_identify line 166: w_new.append(wj + eta_rbf * err * h[j] + alpha * (wj - s["w_prev"][j])) */
+        const float64_t t478 = par_alpha * t477;
+        const float64_t t479 = t474 + t478;
+        /* next state: w: RBF output weights w_j(k-1) */
+        S->state.w[4] = t479;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 167: g = err * wj * h[j] / b2[j] */
+        const float64_t t480 = t308 * st_w_4;
+        const float64_t t481 = t480 * t255;
+        const float64_t t482 = t481 / t220;
+        /* > (28) snpi_rbf.rbf_identify line 168: db = g * d2[j] / bj */
+        const float64_t t483 = t482 * t219;
+        const float64_t t484 = t483 / st_b_4;
+        /* > snpi_rbf.rbf_identify line 169: b_next = bj + eta_rbf * db + alpha * (bj - s["b_prev"][j]) */
+        const float64_t t485 = par_eta_rbf * t484;
+        const float64_t t486 = st_b_4 + t485;
+        /* > (28) snpi_rbf.rbf_identify line 173: dc = g * dx[j][i] */
+        const float64_t t487 = t482 * t45;
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t t488 = par_eta_rbf * t487;
+        const float64_t t489 = st_c_4_0 + t488;
+        /* > (28) snpi_rbf.rbf_identify line 173: dc = g * dx[j][i] */
+        const float64_t t490 = t482 * t46;
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t t491 = par_eta_rbf * t490;
+        const float64_t t492 = st_c_4_1 + t491;
+        /* > (28) snpi_rbf.rbf_identify line 173: dc = g * dx[j][i] */
+        const float64_t t493 = t482 * t47;
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t t494 = par_eta_rbf * t493;
+        const float64_t t495 = st_c_4_2 + t494;
+        /* > snpi_rbf.rbf_identify line 167: g = err * wj * h[j] / b2[j] */
+        const float64_t t496 = t308 * st_w_5;
+        const float64_t t497 = t496 * t296;
+        const float64_t t498 = t497 / t261;
+        /* > (28) snpi_rbf.rbf_identify line 168: db = g * d2[j] / bj */
+        const float64_t t499 = t498 * t260;
+        const float64_t t500 = t499 / st_b_5;
+        /* > snpi_rbf.rbf_identify line 169: b_next = bj + eta_rbf * db + alpha * (bj - s["b_prev"][j]) */
+        const float64_t t501 = par_eta_rbf * t500;
+        const float64_t t502 = st_b_5 + t501;
+        /* > (28) snpi_rbf.rbf_identify line 173: dc = g * dx[j][i] */
+        const float64_t t503 = t498 * t48;
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t t504 = par_eta_rbf * t503;
+        const float64_t t505 = st_c_5_0 + t504;
+        /* > (28) snpi_rbf.rbf_identify line 173: dc = g * dx[j][i] */
+        const float64_t t506 = t498 * t49;
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t t507 = par_eta_rbf * t506;
+        const float64_t t508 = st_c_5_1 + t507;
+        /* > (28) snpi_rbf.rbf_identify line 173: dc = g * dx[j][i] */
+        const float64_t t509 = t498 * t50;
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t t510 = par_eta_rbf * t509;
+        const float64_t t511 = st_c_5_2 + t510;
+        /* > (29) snpi_rbf.rbf_identify line 178: dydu = dydu + w_new[j] * h[j] * (c_new[j][0] - x[0]) / (b_new[j] * b_new[j]) */
+        const float64_t t512 = t479 * t255;
+        /* > snpi_rbf.rbf_identify line 169: b_next = bj + eta_rbf * db + alpha * (bj - s["b_prev"][j]) */
+        const float64_t st_b_prev_4 = S->state.b_prev[4];
+        const float64_t t513 = st_b_4 - st_b_prev_4;
+        /* next state: b_prev: b_j(k-2), momentum term of (28) */
+        S->state.b_prev[4] = st_b_4;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 169: b_next = bj + eta_rbf * db + alpha * (bj - s["b_prev"][j]) */
+        const float64_t t514 = par_alpha * t513;
+        const float64_t t515 = t486 + t514;
+        /* > snpi_rbf.rbf_identify line 170: b_new.append(ops.fmax(b_next, p["rbf_base_width_min"])) */
+        const bool c516 = (par_rbf_base_width_min < t515);
+        const float64_t t517 = dynogen_sel_f64(c516, t515, par_rbf_base_width_min);
+        /* next state: b: RBF base widths b_j(k-1) */
+        S->state.b[4] = t517;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > (29) snpi_rbf.rbf_identify line 178: dydu = dydu + w_new[j] * h[j] * (c_new[j][0] - x[0]) / (b_new[j] * b_new[j]) */
+        const float64_t t518 = t517 * t517;
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t st_c_prev_4_0 = S->state.c_prev[4][0];
+        const float64_t t519 = st_c_4_0 - st_c_prev_4_0;
+        /* next state: c_prev: c_ji(k-2), momentum term of (28) */
+        S->state.c_prev[4][0] = st_c_4_0;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t t520 = par_alpha * t519;
+        const float64_t t521 = t489 + t520;
+        /* next state: c: RBF centres c_ji(k-1), node j, input i */
+        S->state.c[4][0] = t521;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > (29) snpi_rbf.rbf_identify line 178: dydu = dydu + w_new[j] * h[j] * (c_new[j][0] - x[0]) / (b_new[j] * b_new[j]) */
+        const float64_t t522 = t521 - t28;
+        const float64_t t523 = t512 * t522;
+        const float64_t t524 = t523 / t518;
+        const float64_t t525 = t466 + t524;
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t st_c_prev_4_1 = S->state.c_prev[4][1];
+        const float64_t t526 = st_c_4_1 - st_c_prev_4_1;
+        /* next state: c_prev: c_ji(k-2), momentum term of (28) */
+        S->state.c_prev[4][1] = st_c_4_1;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t t527 = par_alpha * t526;
+        const float64_t t528 = t492 + t527;
+        /* next state: c: RBF centres c_ji(k-1), node j, input i */
+        S->state.c[4][1] = t528;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t st_c_prev_4_2 = S->state.c_prev[4][2];
+        const float64_t t529 = st_c_4_2 - st_c_prev_4_2;
+        /* next state: c_prev: c_ji(k-2), momentum term of (28) */
+        S->state.c_prev[4][2] = st_c_4_2;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t t530 = par_alpha * t529;
+        const float64_t t531 = t495 + t530;
+        /* next state: c: RBF centres c_ji(k-1), node j, input i */
+        S->state.c[4][2] = t531;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > (27) snpi_rbf.rbf_identify line 166: w_new.append(wj + eta_rbf * err * h[j] + alpha * (wj - s["w_prev"][j])) */
+        const float64_t st_w_prev_5 = S->state.w_prev[5];
+        const float64_t t532 = st_w_5 - st_w_prev_5;
+        /* next state: w_prev: w_j(k-2), momentum term of (27) */
+        S->state.w_prev[5] = st_w_5;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > (27) snpi_rbf.rbf_identify line 166: w_new.append(wj + eta_rbf * err * h[j] + alpha * (wj - s["w_prev"][j])) */
+        const float64_t t533 = par_alpha * t532;
+        const float64_t t534 = t476 + t533;
+        /* next state: w: RBF output weights w_j(k-1) */
+        S->state.w[5] = t534;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > (29) snpi_rbf.rbf_identify line 178: dydu = dydu + w_new[j] * h[j] * (c_new[j][0] - x[0]) / (b_new[j] * b_new[j]) */
+        const float64_t t535 = t534 * t296;
+        /* > snpi_rbf.rbf_identify line 169: b_next = bj + eta_rbf * db + alpha * (bj - s["b_prev"][j]) */
+        const float64_t st_b_prev_5 = S->state.b_prev[5];
+        const float64_t t536 = st_b_5 - st_b_prev_5;
+        /* next state: b_prev: b_j(k-2), momentum term of (28) */
+        S->state.b_prev[5] = st_b_5;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 169: b_next = bj + eta_rbf * db + alpha * (bj - s["b_prev"][j]) */
+        const float64_t t537 = par_alpha * t536;
+        const float64_t t538 = t502 + t537;
+        /* > snpi_rbf.rbf_identify line 170: b_new.append(ops.fmax(b_next, p["rbf_base_width_min"])) */
+        const bool c539 = (par_rbf_base_width_min < t538);
+        const float64_t t540 = dynogen_sel_f64(c539, t538, par_rbf_base_width_min);
+        /* next state: b: RBF base widths b_j(k-1) */
+        S->state.b[5] = t540;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > (29) snpi_rbf.rbf_identify line 178: dydu = dydu + w_new[j] * h[j] * (c_new[j][0] - x[0]) / (b_new[j] * b_new[j]) */
+        const float64_t t541 = t540 * t540;
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t st_c_prev_5_0 = S->state.c_prev[5][0];
+        const float64_t t542 = st_c_5_0 - st_c_prev_5_0;
+        /* next state: c_prev: c_ji(k-2), momentum term of (28) */
+        S->state.c_prev[5][0] = st_c_5_0;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t t543 = par_alpha * t542;
+        const float64_t t544 = t505 + t543;
+        /* next state: c: RBF centres c_ji(k-1), node j, input i */
+        S->state.c[5][0] = t544;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > (29) snpi_rbf.rbf_identify line 178: dydu = dydu + w_new[j] * h[j] * (c_new[j][0] - x[0]) / (b_new[j] * b_new[j]) */
+        const float64_t t545 = t544 - t28;
+        const float64_t t546 = t535 * t545;
+        const float64_t t547 = t546 / t541;
+        const float64_t t548 = t525 + t547;
+
+        /* snpi_rbf.step line 194: dydu = dydu_n * (p["rbf_speed_scale"] / p["rbf_torque_scale"]) */
+        const float64_t t549 = t548 * t31;
+
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t st_c_prev_5_1 = S->state.c_prev[5][1];
+        const float64_t t550 = st_c_5_1 - st_c_prev_5_1;
+        /* next state: c_prev: c_ji(k-2), momentum term of (28) */
+        S->state.c_prev[5][1] = st_c_5_1;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t t551 = par_alpha * t550;
+        const float64_t t552 = t508 + t551;
+        /* next state: c: RBF centres c_ji(k-1), node j, input i */
+        S->state.c[5][1] = t552;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t st_c_prev_5_2 = S->state.c_prev[5][2];
+        const float64_t t553 = st_c_5_2 - st_c_prev_5_2;
+        /* next state: c_prev: c_ji(k-2), momentum term of (28) */
+        S->state.c_prev[5][2] = st_c_5_2;
+
+        /* -- RBF identification of the bench (25)-(29) -- */
+        /* snpi_rbf.step line 193: w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops) */
+        /* > snpi_rbf.rbf_identify line 174: row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i])) */
+        const float64_t t554 = par_alpha * t553;
+        const float64_t t555 = t511 + t554;
+        /* next state: c: RBF centres c_ji(k-1), node j, input i */
+        S->state.c[5][2] = t555;
+
+        /* -- single-neuron tuning (24), locked beyond lock_error -- */
+        /* snpi_rbf.step line 197: locked = ops.logic_or(e > p["lock_error"], e < -p["lock_error"]) */
+        const float64_t par_lock_error = S->params.lock_error;
+        const bool c556 = (par_lock_error < t25);
+        const float64_t t557 = -par_lock_error;
+        const bool c558 = (t25 < t557);
+        const bool c559 = dynogen_or_f64(c556, c558);
+
+        /* snpi_rbf.step line 198: gain = ops.fmax(dydu, ops.const(0.0)) */
+        const bool c560 = (0.0 < t549);
+        const float64_t t561 = dynogen_sel_f64(c560, t549, 0.0);
+
+        /* snpi_rbf.step line 199: kp_tuned = ops.fmin(s["kp"] + p["eta"] * e * gain * e, p["kp_max"]) */
+        const float64_t par_eta = S->params.eta;
+        const float64_t t562 = par_eta * t25;
+        const float64_t t563 = t562 * t561;
+        const float64_t t564 = t563 * t25;
+        const float64_t st_kp = S->state.kp;
+        const float64_t t565 = st_kp + t564;
+        const float64_t par_kp_max = S->params.kp_max;
+        const bool c566 = (t565 < par_kp_max);
+        const float64_t t567 = dynogen_sel_f64(c566, t565, par_kp_max);
+
+        /* snpi_rbf.step line 201: kp = ops.where(locked, s["kp"], kp_tuned) */
+        const float64_t t568 = dynogen_sel_f64(c559, st_kp, t567);
+        /* next state: kp: Kp(k-1) */
+        S->state.kp = t568;
+
+        /* -- PI output (24) inside the dyno and adhesion limits (32), conditional integration -- */
+        /* snpi_rbf.step line 206: xi = ops.where(windup(kp * e + ki * xi_next, e, lo, hi, ops), s["xi"], xi_next) */
+        const float64_t t569 = t568 * t25;
+
+        /* -- single-neuron tuning (24), locked beyond lock_error -- */
+        /* (23) snpi_rbf.step line 196: xi_next = s["xi"] + p["ts"] * e */
+        const float64_t par_ts = S->params.ts;
+        const float64_t t570 = par_ts * t25;
+        const float64_t st_xi = S->state.xi;
+        const float64_t t571 = st_xi + t570;
+
+        /* snpi_rbf.step line 200: ki_tuned = clamp(s["ki"] + p["eta"] * e * gain * xi_next, p["ki_min"], p["ki_max"], ops) */
+        const float64_t t572 = t563 * t571;
+        const float64_t st_ki = S->state.ki;
+        const float64_t t573 = st_ki + t572;
+        /* > adhesion_limit.clamp line 31: return ops.fmin(ops.fmax(x, lo), hi) */
+        const float64_t par_ki_min = S->params.ki_min;
+        const bool c574 = (par_ki_min < t573);
+        const float64_t t575 = dynogen_sel_f64(c574, t573, par_ki_min);
+        const float64_t par_ki_max = S->params.ki_max;
+        const bool c576 = (t575 < par_ki_max);
+        const float64_t t577 = dynogen_sel_f64(c576, t575, par_ki_max);
+
+        /* snpi_rbf.step line 202: ki = ops.where(locked, s["ki"], ki_tuned) */
+        const float64_t t578 = dynogen_sel_f64(c559, st_ki, t577);
+        /* next state: ki: Ki(k-1) */
+        S->state.ki = t578;
+
+        /* -- PI output (24) inside the dyno and adhesion limits (32), conditional integration -- */
+        /* snpi_rbf.step line 213: status = status_word(( */
+        /* > input_guard.status_word line 54: total = ops.where(cond, ops.const(float(flag)), ops.const(0.0)) */
+        const uint32_t u579 = dynogen_selu_f64(c559, DYNOGEN_STATUS_TUNING_LOCKED, 0u);
+
+        /* snpi_rbf.step line 204: lo, hi, inertia_torque, adhesion_torque, lo_adh, hi_adh = torque_band( */
+        /* > adhesion_limit.torque_band line 21: hi_adh = adhesion_torque - inertia_torque */
+        const float64_t t580 = t27 - t26;
+        /* > adhesion_limit.torque_band line 22: lo_adh = -adhesion_torque - inertia_torque */
+        const float64_t t581 = -t27;
+        const float64_t t582 = t581 - t26;
+        /* > adhesion_limit.torque_band line 24: hi = clamp(hi_adh, -t_max, t_max, ops) */
+        const float64_t par_torque_max = S->params.torque_max;
+        const float64_t t583 = -par_torque_max;
+        /* > > adhesion_limit.clamp line 31: return ops.fmin(ops.fmax(x, lo), hi) */
+        const bool c584 = (t583 < t580);
+        const float64_t t585 = dynogen_sel_f64(c584, t580, t583);
+        const bool c586 = (t585 < par_torque_max);
+        const float64_t t587 = dynogen_sel_f64(c586, t585, par_torque_max);
+        /* > adhesion_limit.torque_band line 25: lo = clamp(lo_adh, -t_max, t_max, ops) */
+        /* > > adhesion_limit.clamp line 31: return ops.fmin(ops.fmax(x, lo), hi) */
+        const bool c588 = (t583 < t582);
+        const float64_t t589 = dynogen_sel_f64(c588, t582, t583);
+        const bool c590 = (t589 < par_torque_max);
+        const float64_t t591 = dynogen_sel_f64(c590, t589, par_torque_max);
+
+        /* snpi_rbf.step line 211: adhesion_limited = ops.logic_or(ops.logic_and(u_pi > hi_adh, hi_adh < p["torque_max"]), */
+        const bool c592 = (t580 < par_torque_max);
+
+        /* snpi_rbf.step line 206: xi = ops.where(windup(kp * e + ki * xi_next, e, lo, hi, ops), s["xi"], xi_next) */
+        const float64_t t593 = t578 * t571;
+        const float64_t t594 = t569 + t593;
+        /* > adhesion_limit.windup line 36: return ops.logic_or(ops.logic_and(u_unsat > hi, e > ops.const(0.0)), */
+        const bool c595 = (t587 < t594);
+        const bool c596 = (t594 < t591);
+        const bool c597 = (0.0 < t25);
+        const bool c598 = dynogen_and_f64(c595, c597);
+        const bool c599 = (t25 < 0.0);
+        const bool c600 = dynogen_and_f64(c596, c599);
+        const bool c601 = dynogen_or_f64(c598, c600);
+
+        /* snpi_rbf.step line 206: xi = ops.where(windup(kp * e + ki * xi_next, e, lo, hi, ops), s["xi"], xi_next) */
+        const float64_t t602 = dynogen_sel_f64(c601, st_xi, t571);
+        /* next state: xi: integral of the speed error xc_i(k-1) (23) */
+        S->state.xi = t602;
+
+        /* -- PI output (24) inside the dyno and adhesion limits (32), conditional integration -- */
+        /* snpi_rbf.step line 207: u_pi = kp * e + ki * xi */
+        const float64_t t603 = t578 * t602;
+        const float64_t t604 = t569 + t603;
+
+        /* snpi_rbf.step line 211: adhesion_limited = ops.logic_or(ops.logic_and(u_pi > hi_adh, hi_adh < p["torque_max"]), */
+        const bool c605 = (t580 < t604);
+        const bool c606 = dynogen_and_f64(c605, c592);
+        const bool c607 = (t604 < t582);
+        const bool c608 = dynogen_and_f64(c607, c588);
+        const bool c609 = dynogen_or_f64(c606, c608);
+
+        /* snpi_rbf.step line 213: status = status_word(( */
+        /* > input_guard.status_word line 56: total = total + ops.where(cond, ops.const(float(flag)), ops.const(0.0)) */
+        const uint32_t u610 = dynogen_selu_f64(c609, DYNOGEN_STATUS_ADHESION_LIMITED, 0u);
+
+        /* snpi_rbf.step line 208: u = clamp(u_pi, lo, hi, ops) */
+        /* > adhesion_limit.clamp line 31: return ops.fmin(ops.fmax(x, lo), hi) */
+        const bool c611 = (t591 < t604);
+        const float64_t t612 = dynogen_sel_f64(c611, t604, t591);
+
+        /* snpi_rbf.step line 210: saturated = ops.logic_or(u_pi > hi, u_pi < lo) */
+        const bool c613 = (t604 < t591);
+        const bool c614 = (t587 < t604);
+        const bool c615 = dynogen_or_f64(c614, c613);
+
+        /* snpi_rbf.step line 213: status = status_word(( */
+        /* > input_guard.status_word line 56: total = total + ops.where(cond, ops.const(float(flag)), ops.const(0.0)) */
+        const uint32_t u616 = dynogen_selu_f64(c615, DYNOGEN_STATUS_SATURATED, 0u);
+        const uint32_t u617 = u579 + u616;
+        const uint32_t u618 = u617 + u610;
+
+        /* snpi_rbf.step line 208: u = clamp(u_pi, lo, hi, ops) */
+        /* > adhesion_limit.clamp line 31: return ops.fmin(ops.fmax(x, lo), hi) */
+        const bool c619 = (t612 < t587);
+        const float64_t t620 = dynogen_sel_f64(c619, t612, t587);
+        /* next state: u_prev: u(k-1), RBF input x1 */
+        S->state.u_prev = t620;
+
+        /* outputs */
+        /* torque_cmd: dyno torque command, positive = motoring (load on the DM = -torque_cmd) */
+        out->torque_cmd = t620;
+        /* kp: proportional gain Kp(k) used this sample */
+        out->kp = t568;
+        /* ki: integral gain Ki(k) used this sample */
+        out->ki = t578;
+        /* dydu: RBF estimate of the bench Jacobian dy/du (29) */
+        out->dydu = t549;
+        /* inertia_torque: inertia-emulation part of the adhesion limit (32) */
+        out->inertia_torque = t26;
+        /* adhesion_torque: resistance part of the adhesion limit F_x,max * R_w / G (32) */
+        out->adhesion_torque = t27;
+        /* status: bit flags DYNOGEN_STATUS_* */
+        out->status = u618;
+    } else {
+        /* snpi_rbf.step line 185: valid, enabled, u_in = guard_inputs(inputs, p, ops) */
+        /* > input_guard.guard_inputs line 46: clean = {name: ops.where(oks[name], inputs[name], zero) for name in oks} */
+        const float64_t t621 = dynogen_sel_f64(c8, in_domega_ref, 0.0);
+
+        /* -- PI output (24) inside the dyno and adhesion limits (32), conditional integration -- */
+        /* snpi_rbf.step line 204: lo, hi, inertia_torque, adhesion_torque, lo_adh, hi_adh = torque_band( */
+        /* > (32) adhesion_limit.torque_band line 19: inertia_torque = p["j_emulated"] * domega_ref */
+        const float64_t par_j_emulated = S->params.j_emulated;
+        const float64_t t622 = par_j_emulated * t621;
+
+        /* snpi_rbf.step line 185: valid, enabled, u_in = guard_inputs(inputs, p, ops) */
+        /* > input_guard.guard_inputs line 46: clean = {name: ops.where(oks[name], inputs[name], zero) for name in oks} */
+        const float64_t t623 = dynogen_sel_f64(c16, in_fx_max, 0.0);
+
+        /* -- PI output (24) inside the dyno and adhesion limits (32), conditional integration -- */
+        /* snpi_rbf.step line 204: lo, hi, inertia_torque, adhesion_torque, lo_adh, hi_adh = torque_band( */
+        /* > (30) (32) adhesion_limit.torque_band line 20: adhesion_torque = fx_max * p["adhesion_lever"] */
+        const float64_t par_adhesion_lever = S->params.adhesion_lever;
+        const float64_t t624 = t623 * par_adhesion_lever;
+
+        /* snpi_rbf.step line 213: status = status_word(( */
+        const bool c625 = dynogen_not_f64(c23);
+        const bool c626 = dynogen_and_f64(c21, c625);
+        const bool c627 = dynogen_not_f64(c21);
+        /* > input_guard.status_word line 56: total = total + ops.where(cond, ops.const(float(flag)), ops.const(0.0)) */
+        const uint32_t u628 = dynogen_selu_f64(c627, DYNOGEN_STATUS_INPUT_FAULT, 0u);
+        const uint32_t u629 = dynogen_selu_f64(c626, DYNOGEN_STATUS_DISABLED, 0u);
+        const uint32_t u630 = u628 + u629;
+
+        /* inputs, state and parameters stored unchanged */
+        const float64_t st_kp = S->state.kp;
+        const float64_t st_ki = S->state.ki;
+
+        /* outputs */
+        /* torque_cmd: dyno torque command, positive = motoring (load on the DM = -torque_cmd) */
+        out->torque_cmd = 0.0;
+        /* kp: proportional gain Kp(k) used this sample */
+        out->kp = st_kp;
+        /* ki: integral gain Ki(k) used this sample */
+        out->ki = st_ki;
+        /* dydu: RBF estimate of the bench Jacobian dy/du (29) */
+        out->dydu = 0.0;
+        /* inertia_torque: inertia-emulation part of the adhesion limit (32) */
+        out->inertia_torque = t622;
+        /* adhesion_torque: resistance part of the adhesion limit F_x,max * R_w / G (32) */
+        out->adhesion_torque = t624;
+        /* status: bit flags DYNOGEN_STATUS_* */
+        out->status = u630;
+        /* next state: held (66 elements) */
+    }
 }

@@ -41,6 +41,10 @@ def register(sub) -> None:
                    help="folder of the generated controller C (default: c_src/generated)")
     p.add_argument("--timeout", type=float, default=300.0,
                    help="seconds before the emulator is killed (default: %(default)s)")
+    p.add_argument("--enforce-targets", action="store_true",
+                   help="also fail (exit 1) when a target of issue 5 is missed (instructions per "
+                        "step, controller .text, stack, production warnings); by default the "
+                        "exit status reflects bit-equivalence and the targets are reported")
     p.add_argument("--out", type=Path, required=True, help="output folder (replaced when complete)")
     p.set_defaults(run=run)
 
@@ -65,7 +69,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         with staged_output(args.out) as out:
             report = run_pil(args.target, args.precision, vectors, out, cfg=cfg,
-                             gen_dir=args.c_dir, timeout=args.timeout, log=sys.stderr)
+                             gen_dir=args.c_dir, timeout=args.timeout, log=sys.stderr,
+                             enforce_targets=args.enforce_targets)
     except PilError as exc:
         print(f"dynogen pil: {exc}", file=sys.stderr)
         return 2

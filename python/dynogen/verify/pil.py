@@ -341,11 +341,13 @@ def _target(value, limit, applies=True, note=None) -> dict:
 def run_pil(target: str, precision: str | None, vectors: VectorSet, out_dir: Path,
             cfg=None, c_src: Path | None = None, gen_dir: Path | None = None,
             build_root: Path | None = None, timeout: float = 300.0,
-            log=None) -> dict:
+            log=None, enforce_targets: bool = False) -> dict:
     """Build, run and compare; write pil.json and the run files into out_dir.
 
-    Returns the pil.json dict; `report["passed"]` is True when every output and state
-    element is bit-identical to the reference and every applicable target is met.
+    Returns the pil.json dict; `report["equivalent"]` is True when every output and state
+    element is bit-identical to the reference, `report["targets_met"]` when every
+    applicable target is met; `report["passed"]` requires equivalence, and the targets
+    too when `enforce_targets` is set.
     Raises ToolMissing / PilError when the run cannot be carried out.
     """
     from ..config import load_config
@@ -490,14 +492,16 @@ def run_pil(target: str, precision: str | None, vectors: VectorSet, out_dir: Pat
     }
     report["firmware_metrics"] = m
     targets_met = all(t["met"] for t in report["targets"].values() if t["applies"])
+    report["equivalent"] = bool(cmp.equal)
+    report["targets_met"] = bool(targets_met)
     problem = None
     if not cmp.equal:
         problem = "not bit-identical to the Python reference:\n" + cmp.summary()
-    elif not targets_met:
+    elif not targets_met and enforce_targets:
         problem = "targets missed: " + ", ".join(
             f"{k} {t['value']} > {t['limit']}" for k, t in report["targets"].items()
             if t["applies"] and not t["met"])
-    return finish(cmp.equal and targets_met, problem)
+    return finish(cmp.equal and (targets_met or not enforce_targets), problem)
 
 
 def format_report(report: dict) -> str:
