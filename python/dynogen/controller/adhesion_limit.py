@@ -31,6 +31,14 @@ def clamp(x, lo, hi, ops):
     return ops.fmin(ops.fmax(x, lo), hi)
 
 
+def limit_flags(u_unsat, lo, hi, lo_adh, hi_adh, p, ops):
+    """(saturated, adhesion-limited): the command is clamped, and by the band of (32)."""
+    saturated = ops.logic_or(u_unsat > hi, u_unsat < lo)
+    adhesion_limited = ops.logic_or(ops.logic_and(u_unsat > hi_adh, hi_adh < p["torque_max"]),
+                                    ops.logic_and(u_unsat < lo_adh, lo_adh > -p["torque_max"]))
+    return saturated, adhesion_limited
+
+
 def windup(u_unsat, e, lo, hi, ops):
     """True when integrating e would drive an already saturated output further out."""
     return ops.logic_or(ops.logic_and(u_unsat > hi, e > ops.const(0.0)),

@@ -12,7 +12,7 @@ the control law differs:
 from __future__ import annotations
 
 from ..config import BenchConfig
-from .adhesion_limit import clamp, torque_band, windup
+from .adhesion_limit import clamp, limit_flags, torque_band, windup
 from .input_guard import (STATUS_ADHESION_LIMITED, STATUS_DISABLED, STATUS_INPUT_FAULT,
                           STATUS_SATURATED, guard_inputs, status_word)
 from .signals import Signal
@@ -45,9 +45,7 @@ def _limited_step(state, inputs, p, ops, law):
     xi = ops.where(windup(u_try, e, lo, hi, ops), state["xi"], xi_next)
     u_law, kp, ki = law(e, xi)
     u = clamp(u_law, lo, hi, ops)
-    saturated = ops.logic_or(u_law > hi, u_law < lo)
-    adhesion_limited = ops.logic_or(ops.logic_and(u_law > hi_adh, hi_adh < p["torque_max"]),
-                                    ops.logic_and(u_law < lo_adh, lo_adh > -p["torque_max"]))
+    saturated, adhesion_limited = limit_flags(u_law, lo, hi, lo_adh, hi_adh, p, ops)
     status = status_word((
         (ops.logic_and(run, saturated), STATUS_SATURATED),
         (ops.logic_and(run, adhesion_limited), STATUS_ADHESION_LIMITED),

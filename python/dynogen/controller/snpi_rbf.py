@@ -36,7 +36,7 @@ from __future__ import annotations
 import math
 
 from ..config import BenchConfig
-from .adhesion_limit import clamp, torque_band, windup
+from .adhesion_limit import clamp, limit_flags, torque_band, windup
 from .input_guard import (STATUS_ADHESION_LIMITED, STATUS_DISABLED, STATUS_INPUT_FAULT,
                           STATUS_SATURATED, STATUS_TUNING_LOCKED, guard_inputs, status_word)
 from .signals import Signal
@@ -207,9 +207,7 @@ def step(state: dict, inputs: dict, p: dict, ops) -> tuple[dict, dict]:
     u_pi = kp * e + ki * xi
     u = clamp(u_pi, lo, hi, ops)
 
-    saturated = ops.logic_or(u_pi > hi, u_pi < lo)
-    adhesion_limited = ops.logic_or(ops.logic_and(u_pi > hi_adh, hi_adh < p["torque_max"]),
-                                    ops.logic_and(u_pi < lo_adh, lo_adh > -p["torque_max"]))
+    saturated, adhesion_limited = limit_flags(u_pi, lo, hi, lo_adh, hi_adh, p, ops)
     status = status_word((
         (ops.logic_and(run, locked), STATUS_TUNING_LOCKED),
         (ops.logic_and(run, saturated), STATUS_SATURATED),
