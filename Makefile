@@ -30,8 +30,14 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install -q --disable-pip-version-check -e '.[test]'
 	touch $@
 
+# The main job on the shipped bench configuration: generate the C, prove it equal to the
+# Python reference (quick vector set, closed-loop windows), run the DLC scenario.
 demo: setup
+	$(PY) -m dynogen codegen --out $(OUT)/demo/c
+	$(PY) -m dynogen verify --quick --c-dir $(OUT)/demo/c --out $(OUT)/demo/verify
 	$(PY) -m dynogen simulate --scenario dlc --controller snpi-rbf --out $(OUT)/demo/dlc
+	@echo "verification report: $(OUT)/demo/verify/report.md"
+	@echo "DLC figures: $(OUT)/demo/dlc/"
 
 test: setup
 	$(PY) -m pytest -q -n 2 --dist loadfile

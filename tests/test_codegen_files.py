@@ -152,7 +152,7 @@ def test_step_is_straight_line_single_assignment(fresh):
     # equations and source lines are carried into the comments
     for tag in ("(23)", "(24)", "(25)", "(26)", "(27)", "(28)", "(29)", "(32)"):
         assert tag in body, tag
-    assert "snpi_rbf.step line" in body and "elementary.exp line" in body
+    assert "snpi_rbf.step line" in body and "elementary._reduced_exp line" in body
 
 
 def test_default_parameters_file_holds_the_config_values(fresh):

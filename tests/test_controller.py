@@ -169,3 +169,15 @@ def test_command_stays_inside_the_dyno_limit_when_the_adhesion_band_lies_outside
         for omega_ref in (40.0, 60.0):
             _, out = snpi_rbf.step(s, _inputs(omega_ref, 50.0, domega, fx), P, F)
             assert abs(out["torque_cmd"]) <= P["torque_max"], (domega, fx, out["torque_cmd"])
+
+
+def test_exp_nonpositive_is_exp_on_its_domain():
+    from dynogen import elementary
+    from dynogen.ops import FLOAT32
+    rng = np.random.default_rng(7)
+    xs = [-0.0, 0.0, -1e-300, -745.5, -708.0, -707.9] + list(-rng.exponential(50.0, 2000))
+    for x in xs:
+        a, b = elementary.exp(x, F), elementary.exp_nonpositive(x, F)
+        assert math.copysign(1.0, a) == math.copysign(1.0, b) and a == b, x
+        x32 = FLOAT32.const(max(x, -100.0))
+        assert elementary.exp(x32, FLOAT32) == elementary.exp_nonpositive(x32, FLOAT32), x

@@ -12,7 +12,7 @@ import sys
 from . import __version__
 from .config import ConfigError
 
-COMMANDS = ("simulate",)
+COMMANDS = ("simulate", "codegen", "verify", "pil")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -63,8 +63,20 @@ def exp_constants(precision: str) -> ExpConstants:
 def exp(x, ops):
     """exp(x) from + - * /, floor and pow2i; same bits in every `ops` namespace."""
     k_ = exp_constants(ops.precision)
+    xc = ops.fmin(ops.fmax(x, ops.const(k_.x_min)), ops.const(k_.x_max))
+    return _reduced_exp(x, xc, k_, ops)
+
+
+def exp_nonpositive(x, ops):
+    """exp(x) for x <= 0 (the Gaussians of (25)): `exp` without its upper clamp, which
+    such an argument never reaches; the same bits as `exp` wherever x <= 0."""
+    k_ = exp_constants(ops.precision)
+    return _reduced_exp(x, ops.fmax(x, ops.const(k_.x_min)), k_, ops)
+
+
+def _reduced_exp(x, xc, k_: ExpConstants, ops):
+    """The reduction and approximation of the module docstring on the clamped xc."""
     c = ops.const
-    xc = ops.fmin(ops.fmax(x, c(k_.x_min)), c(k_.x_max))
     k = ops.floor(xc * c(k_.inv_ln2) + c(0.5))
     hi = xc - k * c(k_.ln2_hi)
     lo = k * c(k_.ln2_lo)

@@ -14,7 +14,8 @@ between number systems goes through the namespace:
   tie or NaN, as glibc's fmin does on a +-0 tie), never the library functions;
 - `floor` and `pow2i` (2**k for an integer-valued k): exact functions, backed in C by
   portable helpers in `c_src/dynogen_math.c`;
-- `exp`: the portable exponential of `dynogen.elementary`, built on the above.
+- `exp`, `exp_nonpositive` (x <= 0 only): the portable exponential of
+  `dynogen.elementary`, built on the above.
 Divisions in the controller are by quantities kept away from zero, so Python's
 ZeroDivisionError can never differ from C's inf/NaN there.
 """
@@ -71,6 +72,9 @@ class FloatOps:
 
     def exp(self, x):
         return elementary.exp(x, self)
+
+    def exp_nonpositive(self, x):
+        return elementary.exp_nonpositive(x, self)
 
     def to_float(self, x) -> float:
         return float(x)

@@ -155,7 +155,7 @@ def rbf_identify(s: dict, x: tuple, yout, p: dict, ops):
         bj2 = s["b"][j] * s["b"][j]
         d2.append(dist)
         b2.append(bj2)
-        h.append(ops.exp(-(dist / (ops.const(2.0) * bj2))))             # (25)
+        h.append(ops.exp_nonpositive(-(dist / (ops.const(2.0) * bj2))))  # (25)
     ym = s["w"][0] * h[0]
     for j in range(1, m):
         ym = ym + s["w"][j] * h[j]                                       # (26)

@@ -1,0 +1,88 @@
+"""`dynogen verify`: back-to-back verification of the generated C against the reference."""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+HELP = "prove the generated C equal to the Python reference, bit for bit"
+
+DESCRIPTION = """\
+Generate the controller C from the reference model (or take it from --c-dir), build it
+with cffi (-std=c99 -ffp-contract=off -fno-fast-math; gcc and clang at -O0, -O2,
+-O3), and compare it with the Python reference:
+  open loop    every output and state element of every step of the vector set, by
+               ULP distance (f64 against the float reference, f32 against the
+               float32 reference: 0 ULP each), for every compiler and level;
+               input-fault behaviour; decision coverage (every select of the
+               generated step taken both ways); ASan + UBSan run;
+  closed loop  the three scenarios with the C controller in the loop: f64 traces
+               identical to the run with the Python controller, f32 metrics within
+               the paper's targets.
+Writes verify.json and report.md (with PNG figures) into --out, whole or not at all,
+and prints the report's path.
+
+exit status: 0 equivalent; 1 not equivalent (the report says where) or the C could
+not be built; 2 bad configuration or usage."""
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("verify", help=HELP, description=DESCRIPTION,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--config", metavar="FILE", type=Path, default=None,
+                   help="bench configuration TOML (default: the shipped bench.toml)")
+    p.add_argument("--precision", choices=("f64", "f32", "all"), default="all",
+                   help="which variant to verify (default: all)")
+    p.add_argument("--c-dir", metavar="DIR", type=Path, default=None,
+                   help="verify the C in DIR (dynogen_ctrl_*.c/.h as written by dynogen codegen; "
+                        "dynogen_math.* from DIR, its parent or c_src/) instead of generating it")
+    p.add_argument("--quick", action="store_true",
+                   help="a quarter of the vector set and the first seconds of each scenario "
+                        "instead of the full lengths; sanitizers with gcc only")
+    p.add_argument("--jobs", type=int, default=None, metavar="N",
+                   help="worker processes for the closed-loop runs (default: number of CPUs, at most 6)")
+    p.add_argument("--strict-coverage", action="store_true",
+                   help="also fail on selects proved infeasible (dead code in the generated C)")
+    p.add_argument("--out", metavar="DIR", type=Path, required=True,
+                   help="output folder for verify.json, report.md and the figures (replaced when complete)")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..config import load_config
+    from ..verify import cbuild
+    from ..verify.report import write_report
+    from ..verify.suite import Progress, verify
+    from .output import staged_output
+
+    cfg = load_config(args.config)            # ConfigError -> exit 2 (cli.main)
+    if args.jobs is not None and args.jobs < 1:
+        print(f"dynogen verify: --jobs {args.jobs} must be at least 1", file=sys.stderr)
+        return 2
+    if args.c_dir is not None and not args.c_dir.is_dir():
+        print(f"dynogen verify: --c-dir {args.c_dir} is not a folder", file=sys.stderr)
+        return 2
+    precisions = ("f64", "f32") if args.precision == "all" else (args.precision,)
+    progress = Progress(True)
+    try:
+        with staged_output(args.out) as out:
+            result = verify(cfg, precisions, args.c_dir, args.quick, args.config,
+                            jobs=min(args.jobs, 6) if args.jobs else None,
+                            strict_coverage=args.strict_coverage, progress=progress)
+            progress("writing verify.json, report.md and the figures")
+            write_report(result, out)
+    except cbuild.BuildError as exc:
+        print(f"dynogen verify: the C could not be built or loaded:\n{exc}", file=sys.stderr)
+        return 1
+    except Exception as exc:       # the code generator's own errors (CodegenError, ...)
+        from dynogen.codegen import emit
+        if isinstance(exc, emit.CodegenError):
+            print(f"dynogen verify: code generation failed: {exc}", file=sys.stderr)
+            return 1
+        raise
+    failed = [k for k, ok in result.checks.items() if not ok]
+    print(f"{'EQUIVALENT' if result.equivalent else 'NOT EQUIVALENT'}: "
+          f"{len(result.checks) - len(failed)} of {len(result.checks)} checks passed"
+          + (f"; failed: {', '.join(failed)}" if failed else ""))
+    print(args.out / "report.md")
+    return 0 if result.equivalent else 1

@@ -1,0 +1,288 @@
+"""Closed-loop back-to-back: the scenarios with the generated C controller in the loop.
+
+`CController` wraps one instance of the C controller (a cffi build, `cbuild`) in the
+interface `scenarios.simulate` expects from a controller - `step(omega_ref,
+domega_ref, omega_meas, fx_max, enable) -> dict of outputs`, the same as
+`controller.ControllerRunner` - so the unchanged simulation loop (plant in Python)
+runs with C in it: one instance per side, state in the C instance struct, inputs
+converted to the precision by C's own conversion (double -> float rounds to nearest,
+as numpy.float32 does in the f32 reference).
+
+`compare_traces` compares two traces column by column, bit for bit (NaN equal only
+to the same NaN bits, -0.0 and +0.0 distinct), and reports the first differing
+sample of each column with both values. For f64 the trace with C in the loop must
+equal the trace with the Python controller in every column; for f32 the closed-loop
+metrics must meet the paper's targets (`scenarios.metrics.TARGETS`, applied per
+scenario as the scenario tests apply them: `TARGET_FIGURES`, `UNGATED`), and a window
+of each scenario is also compared bit for bit with the float32 Python reference in
+the loop.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import cbuild
+
+#: metric figure checked against each target key, per scenario (the same choice as the
+#: scenario tests, tests/test_scenario_*.py): on split-mu the load target applies to the
+#: load against the model's own DM load (a sliding wheel); on the drive cycle the speed
+#: target applies after the first launch (README: the first launch runs with Table III's
+#: initial Kp = 5 and misses 1 %, with the Python reference too)
+TARGET_FIGURES = {
+    "dlc": {},
+    "split-mu": {"load_error_rms_nm": "load_error_vs_model_rms_nm"},
+    "drive-cycle": {"speed_error_max_pct": "speed_error_max_pct_after_first_launch"},
+}
+#: why a target is checked on another figure than its own
+FIGURE_REASONS = {
+    "load_error_vs_model_rms_nm": "a sliding wheel: (22) assumes no sliding, the model's own DM "
+                                  "load is the theoretical load (tests/test_scenario_split_mu.py)",
+    "speed_error_max_pct_after_first_launch": "the first launch runs with Table III's initial "
+                                              "Kp = 5 and misses 1 % with the Python reference too "
+                                              "(README, tests/test_scenario_drive_cycle.py)",
+}
+#: targets reported but not gated, with the reason
+UNGATED = {
+    "split-mu": {"max_lateral_deviation_m":
+                 "not a target of the split-mu test condition (tests/test_scenario_split_mu.py); "
+                 "the f64 reference misses it the same way"},
+}
+#: end of the drive cycle's first launch (s)
+FIRST_LAUNCH_END = 30.0
+
+
+class CController:
+    """One C controller instance with the `ControllerRunner.step` interface."""
+
+    def __init__(self, build: cbuild.Build, precision: str, params: dict | None = None):
+        ffi, lib = build.ffi, build.lib
+        sfx = "_" + precision
+        self.precision = precision
+        self._ffi = ffi
+        self._params = build.new_params(precision, params) if params is not None \
+            else build.params_pointer(precision)
+        self._s = ffi.new(f"dynogen_ctrl{sfx}_t *")
+        self._in = ffi.new(f"dynogen_ctrl_in{sfx}_t *")
+        self._out = ffi.new(f"dynogen_ctrl_out{sfx}_t *")
+        self._step = getattr(lib, f"dynogen_ctrl_step{sfx}")
+        self._reset = getattr(lib, f"dynogen_ctrl_reset{sfx}")
+        self._names = tuple(s.name for s in build.iface.outputs)
+        getattr(lib, f"dynogen_ctrl_init{sfx}")(self._s, self._params)
+
+    def reset(self) -> None:
+        self._reset(self._s)
+
+    def step(self, omega_ref, domega_ref, omega_meas, fx_max, enable=1.0) -> dict:
+        i = self._in
+        i.omega_ref = omega_ref
+        i.domega_ref = domega_ref
+        i.omega_meas = omega_meas
+        i.fx_max = fx_max
+        i.enable = enable
+        self._step(self._s, i, self._out)
+        o = self._out
+        return {name: getattr(o, name) for name in self._names}
+
+    def state_bytes(self) -> bytes:
+        return bytes(self._ffi.buffer(self._s))
+
+
+def _bits(a: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=np.float64).view(np.uint64)
+
+
+def compare_traces(reference: dict, got: dict) -> dict:
+    """Column-by-column bit comparison of two traces (reference first)."""
+    columns = {}
+    problems = []
+    if set(reference) != set(got):
+        problems.append("the traces have different columns")
+    for name in reference:
+        if name not in got:
+            continue
+        a, b = np.asarray(reference[name]), np.asarray(got[name])
+        if a.shape != b.shape:
+            problems.append(f"{name}: {b.shape[0]} samples, reference {a.shape[0]}")
+            continue
+        diff = np.nonzero(_bits(a) != _bits(b))[0]
+        entry = {"samples": int(a.size), "mismatches": int(diff.size)}
+        if diff.size:
+            k = int(diff[0])
+            entry["first_mismatch"] = {"sample": k, "reference": repr(float(a[k])),
+                                       "got": repr(float(b[k])),
+                                       "reference_bits": f"0x{int(_bits(a)[k]):016x}",
+                                       "got_bits": f"0x{int(_bits(b)[k]):016x}"}
+        columns[name] = entry
+    bad = {k: v for k, v in columns.items() if v["mismatches"]}
+    first = None
+    if bad:
+        name = min(bad, key=lambda k: bad[k]["first_mismatch"]["sample"])
+        first = {"column": name, **bad[name]["first_mismatch"]}
+    return {"identical": not problems and not bad, "columns_compared": len(columns),
+            "samples": int(next(iter(columns.values()))["samples"]) if columns else 0,
+            "mismatching_columns": sorted(bad), "first_mismatch": first, "problems": problems}
+
+
+def run_scenario(name: str, cfg, make_controller, duration: float | None = None,
+                 progress: bool = False):
+    """(trace, metrics, seconds) of one scenario with controllers from make_controller."""
+    from ..scenarios.definitions import build_scenario
+    from ..scenarios.metrics import compute_metrics
+    from ..scenarios.simulate import simulate
+
+    scenario = build_scenario(name, cfg)
+    t0 = time.perf_counter()
+    trace = simulate(scenario, cfg, make_controller, duration=duration, progress=progress)
+    seconds = time.perf_counter() - t0
+    metrics = compute_metrics(trace, cfg.controller.sample_time)
+    metrics["speed_error_max_pct_after_first_launch"] = speed_error_after(trace, FIRST_LAUNCH_END)
+    return trace, metrics, seconds
+
+
+def speed_error_after(trace, t_start: float) -> float:
+    """Max dyno speed error after t_start in % of the largest reference (both sides),
+    as tests/test_scenario_drive_cycle.py computes it; NaN when the trace is shorter."""
+    later = trace["t"] > t_start
+    if not np.any(later):
+        return float("nan")
+    worst = 0.0
+    for side in ("l", "r"):
+        ref = trace[f"omega_ref_{side}"]
+        err = np.abs(trace[f"omega_dm_{side}"] - ref)
+        worst = max(worst, 100.0 * float(np.max(err[later])) / float(np.max(np.abs(ref))))
+    return worst
+
+
+def targets_met(scenario: str, metrics: dict) -> dict:
+    """The paper's targets against the scenario's figures (split-mu: load vs model)."""
+    from ..scenarios.metrics import TARGETS
+
+    out = {}
+    for key, limit in TARGETS.items():
+        figure = TARGET_FIGURES.get(scenario, {}).get(key, key)
+        value = float(metrics[figure])
+        if not np.isfinite(value) and figure != key:      # window shorter than the first launch
+            figure, value = key, float(metrics[key])
+        ungated = UNGATED.get(scenario, {}).get(key)
+        note = ungated
+        if figure != key:
+            note = (f"checked on {figure}: {FIGURE_REASONS.get(figure, '')}; {key} itself "
+                    f"{float(metrics[key]):.3g}")
+        out[key] = {"figure": figure, "value": value, "target": limit,
+                    "met": bool(np.isfinite(value) and value <= limit),
+                    "gated": ungated is None, **({"note": note} if note else {})}
+    return out
+
+
+def gated_targets_met(targets: dict) -> bool:
+    return all(t["met"] for t in targets.values() if t["gated"])
+
+
+@dataclass
+class ScenarioResult:
+    scenario: str
+    duration: float
+    f64: dict = field(default_factory=dict)
+    f32: dict = field(default_factory=dict)
+    traces: dict = field(default_factory=dict, repr=False)    # for plots
+
+    def as_dict(self) -> dict:
+        return {"duration_s": self.duration, "f64": self.f64, "f32": self.f32}
+
+
+def scenario_duration(name: str, cfg, quick: bool) -> float:
+    from ..scenarios.definitions import build_scenario
+    full = build_scenario(name, cfg).duration
+    return min(full, QUICK_SECONDS[name]) if quick else full
+
+
+#: simulated seconds per scenario in quick mode
+QUICK_SECONDS = {"dlc": 4.0, "split-mu": 3.0, "drive-cycle": 3.0}
+#: window compared bit for bit against the float32 Python reference in the loop
+F32_WINDOW_SECONDS = 1.0
+
+
+def c_runs(name: str, cfg, builds: dict[str, cbuild.Build], precisions, duration: float,
+           f32_window: float = F32_WINDOW_SECONDS, progress=None) -> dict:
+    """The C controller in the loop: f64 trace; f32 metrics, targets and the window
+    compared with the float32 Python reference in the loop."""
+    from ..controller import ControllerRunner
+    from ..ops import FLOAT32
+
+    def say(msg):
+        if progress:
+            progress(msg)
+
+    show = progress is not None
+    out: dict = {}
+    if "f64" in precisions:
+        b = builds["f64"]
+        say(f"closed loop {name} ({duration:g} s), f64 C controller in the loop")
+        tr, m, sec = run_scenario(name, cfg, lambda side: CController(b, "f64"), duration, show)
+        out["f64"] = {"trace": tr, "metrics": m, "seconds": sec}
+    if "f32" in precisions:
+        b = builds["f32"]
+        say(f"closed loop {name} ({duration:g} s), f32 C controller in the loop")
+        tr, m, sec = run_scenario(name, cfg, lambda side: CController(b, "f32"), duration, show)
+        window = min(duration, f32_window)
+        say(f"closed loop {name} (first {window:g} s), f32 Python reference in the loop")
+        tr_w, _m, _s = run_scenario(name, cfg, lambda side: ControllerRunner("snpi-rbf", cfg, FLOAT32),
+                                    window, False)
+        n = len(tr_w["t"])
+        cmp = compare_traces(tr_w, {k: v[:n] for k, v in tr.items()})
+        out["f32"] = {"trace": tr, "metrics": m, "seconds": sec,
+                      "window": dict(cmp, seconds=window)}
+    return out
+
+
+def python_run(name: str, cfg, duration: float, progress=None) -> dict:
+    """The f64 Python reference controller in the loop."""
+    from ..controller import ControllerRunner
+
+    if progress:
+        progress(f"closed loop {name} ({duration:g} s), Python controller in the loop")
+    tr, m, sec = run_scenario(name, cfg, lambda side: ControllerRunner("snpi-rbf", cfg), duration,
+                              progress is not None)
+    return {"trace": tr, "metrics": m, "seconds": sec}
+
+
+def combine(name: str, duration: float, c: dict, py: dict | None) -> ScenarioResult:
+    """The scenario's findings from the C runs and the Python run."""
+    res = ScenarioResult(name, duration)
+    if "f64" in c:
+        if py is None:
+            raise ValueError("the f64 comparison needs the Python-controller run")
+        cmp = compare_traces(py["trace"], c["f64"]["trace"])
+        res.f64 = {"comparison": cmp, "seconds_c": round(c["f64"]["seconds"], 2),
+                   "seconds_python": round(py["seconds"], 2),
+                   "metrics": _brief(c["f64"]["metrics"]),
+                   "targets": targets_met(name, c["f64"]["metrics"])}
+        res.traces["f64_c"], res.traces["f64_py"] = c["f64"]["trace"], py["trace"]
+    if "f32" in c:
+        m = c["f32"]["metrics"]
+        targets = targets_met(name, m)
+        res.f32 = {"metrics": _brief(m), "targets": targets,
+                   "targets_met": gated_targets_met(targets) and bool(m["finite"]),
+                   "seconds_c": round(c["f32"]["seconds"], 2),
+                   "window_vs_float32_reference": c["f32"]["window"]}
+        res.traces["f32_c"] = c["f32"]["trace"]
+    return res
+
+
+def run_closed_loop(name: str, cfg, builds: dict[str, cbuild.Build], precisions, duration: float,
+                    f32_window: float = F32_WINDOW_SECONDS, progress=None) -> ScenarioResult:
+    """One scenario, sequentially: f64 C vs Python controller (bit for bit), f32 C metrics."""
+    c = c_runs(name, cfg, builds, precisions, duration, f32_window, progress)
+    py = python_run(name, cfg, duration, progress) if "f64" in precisions else None
+    return combine(name, duration, c, py)
+
+
+def _brief(m: dict) -> dict:
+    keys = ("max_lateral_deviation_m", "speed_error_max_pct", "speed_error_rms_pct",
+            "load_error_rms_nm", "load_error_max_nm", "load_error_vs_model_rms_nm",
+            "load_ripple_pp_nm", "work_error_pct", "work_error_vs_model_pct",
+            "speed_error_max_pct_after_first_launch", "finite", "duration_s")
+    return {k: m[k] for k in keys if k in m}

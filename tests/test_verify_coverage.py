@@ -1,0 +1,170 @@
+"""Decision coverage: every select of the generated step taken both ways by the vector set."""
+import numpy as np
+import pytest
+
+from dynogen.verify import cbuild, coverage, intervals
+from dynogen.verify.testing import config_and_params, generated_sources, interface
+from dynogen.verify.vectors import generate_vectors
+
+CFG, PARAMS = config_and_params()
+
+
+@pytest.fixture(scope="module")
+def sources():
+    return generated_sources()
+
+
+@pytest.fixture(scope="module")
+def instrumented(sources):
+    return cbuild.build(sources, cbuild.DEFAULT_TOOLCHAIN, iface=interface(), instrument=True)
+
+
+@pytest.fixture(scope="module")
+def vectors():
+    return generate_vectors(CFG)
+
+
+@pytest.fixture(scope="module")
+def campaigns(instrumented, vectors):
+    return {p: coverage.campaign(instrumented, vectors, p, PARAMS) for p in ("f64", "f32")}
+
+
+@pytest.mark.parametrize("precision", ["f64", "f32"])
+def test_every_select_is_taken_both_ways(campaigns, precision):
+    cov = campaigns[precision]
+    assert cov.passed, cov.summary()
+    assert not cov.gaps() and not cov.errors
+    assert len(cov.selects) > 30
+    # every run of the campaign is itself bit-identical to the reference
+    assert cov.runs_equal, cov.runs
+
+
+@pytest.mark.parametrize("precision", ["f64", "f32"])
+def test_the_decisions_of_the_issue_are_all_there_and_covered(campaigns, precision):
+    cats = campaigns[precision].by_category()
+    assert "other" not in cats, [d["code"] for d in campaigns[precision].selects if d["category"] == "other"]
+    for name in ("tuning lock: gains inherited", "gain clamp [min, max]", "torque saturation clamp",
+                 "dyno limit / adhesion band (32)", "fault path: input range check / sanitising",
+                 "fault/disabled path: run, or hold the state", "conditional integration (anti-windup)",
+                 "status word bits"):
+        assert name in cats, (name, sorted(cats))
+        assert cats[name]["both_ways"] == cats[name]["selects"], (name, cats[name])
+    # the tuning lock itself is a condition: seen true and false
+    lock = [d for d in campaigns[precision].conditions if d["category"] == "tuning lock |e| > lock_error"]
+    assert lock and all(d["true"] and d["false"] for d in lock)
+
+
+@pytest.mark.parametrize("precision", ["f64", "f32"])
+def test_no_select_is_dead_or_one_way(campaigns, precision):
+    """The Gaussians of (25) use exp_nonpositive, which has no upper argument clamp (the
+    argument is never positive), so no select of the step is provably dead; even the
+    strict gate, which accepts no exemption, passes."""
+    cov = campaigns[precision]
+    assert cov.infeasible() == []
+    strict = coverage.Coverage(cov.precision, cov.decisions, cov.steps, cov.file, cov.runs, strict=True)
+    assert strict.passed
+
+
+def test_counts_match_an_independent_count_from_the_reference(instrumented, vectors):
+    """The tuning-lock select count equals the steps where the Python reference runs
+    (valid, enabled) and |e| > lock_error: the instrumentation counts the real thing."""
+    from dynogen.verify.backtoback import input_validity
+    from dynogen.verify.reference import run_reference
+
+    cov, _ = coverage.measure(instrumented, vectors, "f64")
+    ref = run_reference(vectors, "f64", params=PARAMS)
+    locked = (ref.outputs["status"] & 1) != 0
+    valid, enabled = input_validity(vectors, "f64", PARAMS)
+    run = valid & enabled
+    # the run-or-hold decision (a select per state element, or one `if`) is true exactly on
+    # the steps where the reference runs: valid and enabled inputs
+    run_decisions = [d for d in cov.selects if d["category"] == "fault/disabled path: run, or hold the state"]
+    assert run_decisions
+    for d in run_decisions:
+        assert d["true"] == np.count_nonzero(run) and d["false"] == vectors.n_steps - np.count_nonzero(run)
+    # the tuning-lock select: evaluated on every step or on every running step, and true at
+    # least on the running steps the reference reports as locked
+    lock_select = next(d for d in cov.selects if d["category"] == "tuning lock: gains inherited")
+    assert lock_select["true"] + lock_select["false"] in (vectors.n_steps, np.count_nonzero(run))
+    assert np.count_nonzero(locked & run) <= lock_select["true"]
+
+
+def test_a_vector_set_without_bad_values_fails_the_gate(instrumented, vectors):
+    head = vectors.head(1200)                  # the first closed-loop-like sequence only
+    assert head.n_steps <= 1200
+    cov, _ = coverage.measure(instrumented, head, "f64")
+    assert not cov.passed
+    missing = {d["category"] for d in cov.gaps()}
+    assert "fault path: input range check / sanitising" in missing
+    assert "NEVER" in cov.summary()
+
+
+def test_instrumentation_keeps_the_code_otherwise_unchanged(sources):
+    text = (sources.generated / "dynogen_ctrl_f64.c").read_text()
+    new, decisions = coverage.instrument_source(text, "f64")
+    assert len(decisions) > 60
+    changed = [d["line"] for d in decisions]
+    old_lines, new_lines = text.split("\n"), new.split("\n")
+    prologue = len(new_lines) - len(old_lines)
+    assert prologue > 0
+    first_inc = max(i for i, ln in enumerate(old_lines) if ln.startswith("#include"))
+    for i, ln in enumerate(old_lines):
+        j = i if i <= first_inc else i + prologue
+        if (i + 1) in changed:
+            assert "dynogen_cov_hit_f64(" in new_lines[j]
+            assert new_lines[j].replace("dynogen_cov_hit_f64(", "").count("(") == ln.count("(")
+        else:
+            assert new_lines[j] == ln
+
+
+# ---------------------------------------------------------------------------------------
+# the interval analysis that separates dead code from gaps of the vector set
+# ---------------------------------------------------------------------------------------
+def _step(body: str) -> str:
+    return ("void dynogen_ctrl_step_f64(dynogen_ctrl_f64_t *S, const dynogen_ctrl_in_f64_t *in,\n"
+            "                           dynogen_ctrl_out_f64_t *out)\n{\n" + body + "\n}\n")
+
+
+def test_intervals_prove_a_square_nonnegative_and_nothing_feasible():
+    text = _step("""
+    const float64_t in_x = in->omega_ref;
+    const float64_t par_b = S->params.ts;
+    const float64_t t1 = in_x * in_x;
+    const float64_t t2 = par_b * par_b;
+    const float64_t t3 = 2.0 * t2;
+    const float64_t t4 = t1 / t3;
+    const float64_t t5 = -t4;
+    const bool c6 = ((-708.0) < t5);
+    const float64_t t7 = dynogen_sel_f64(c6, t5, (-708.0));
+    const bool c8 = (t7 < 709.0);
+    const bool c9 = (in_x < 709.0);
+    const float64_t t10 = in_x * par_b;
+    const bool c11 = ((-1.0) < t10);
+    const bool c12 = (t1 < 0.0);""")
+    proved = intervals.constant_conditions(text, "f64")
+    assert proved["c8"]["value"] is True
+    assert proved["c12"]["value"] is False          # a square is never below zero
+    assert "c6" not in proved and "c9" not in proved and "c11" not in proved
+
+
+def test_intervals_keep_nan_and_the_sign_of_zero():
+    text = _step("""
+    const float64_t in_x = in->omega_ref;
+    const float64_t t1 = in_x * in_x;
+    const float64_t t2 = -t1;
+    const bool c3 = (t2 < 0.0);
+    const bool c4 = (t2 <= 0.0);
+    const float64_t t5 = t1 - t1;
+    const bool c6 = (t5 <= 0.0);""")
+    proved = intervals.constant_conditions(text, "f64")
+    assert "c3" not in proved                        # -(+0) = -0 is not < 0
+    assert "c4" not in proved                        # x = NaN gives NaN, and NaN <= 0 is false
+    assert "c6" not in proved                        # inf - inf = NaN
+
+
+def test_a_wrong_proof_is_reported(instrumented, vectors):
+    cov, _ = coverage.measure(instrumented, vectors.head(1200), "f64")
+    d = next(d for d in cov.selects if d["true"] and d["false"])
+    coverage.apply_proofs(cov, {d["condition"]: {"value": True, "why": "deliberately wrong"}})
+    assert cov.errors and "interval proof wrong" in cov.errors[0]
+    assert not cov.passed
