@@ -15,4 +15,4 @@ def scenario_run(scenario: str, controller: str):
     """(trace, metrics) of the full scenario with the Python reference controller."""
     cfg = load_config()
     trace = simulate(build_scenario(scenario, cfg), cfg, lambda side: ControllerRunner(controller, cfg))
-    return trace, compute_metrics(trace, cfg.controller.sample_time)
+    return trace, compute_metrics(trace, cfg.controller.sample_time, scenario)

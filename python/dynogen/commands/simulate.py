@@ -53,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"simulating {scenario.name} with {name} ...", file=sys.stderr, flush=True)
             trace = simulate(scenario, cfg, lambda side: ControllerRunner(name, cfg),
                              duration=args.duration, progress=True)
-            metrics = compute_metrics(trace, cfg.controller.sample_time)
+            metrics = compute_metrics(trace, cfg.controller.sample_time, scenario.name)
             metrics.update({"scenario": scenario.name, "controller": name})
             write_trace_csv(trace, folder / "trace.csv")
             (folder / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")

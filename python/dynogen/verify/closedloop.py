@@ -12,8 +12,8 @@ as numpy.float32 does in the f32 reference).
 to the same NaN bits, -0.0 and +0.0 distinct), and reports the first differing
 sample of each column with both values. For f64 the trace with C in the loop must
 equal the trace with the Python controller in every column; for f32 the closed-loop
-metrics must meet the paper's targets (`scenarios.metrics.TARGETS`, applied per
-scenario as the scenario tests apply them: `TARGET_FIGURES`, `UNGATED`), and a window
+metrics must meet the paper's targets (`scenarios.metrics.targets_met`, the one
+per-scenario target policy), and a window
 of each scenario is also compared bit for bit with the float32 Python reference in
 the loop.
 """
@@ -26,32 +26,8 @@ import numpy as np
 
 from . import cbuild
 
-#: metric figure checked against each target key, per scenario (the same choice as the
-#: scenario tests, tests/test_scenario_*.py): on split-mu the load target applies to the
-#: load against the model's own DM load (a sliding wheel); on the drive cycle the speed
-#: target applies after the first launch (README: the first launch runs with Table III's
-#: initial Kp = 5 and misses 1 %, with the Python reference too)
-TARGET_FIGURES = {
-    "dlc": {},
-    "split-mu": {"load_error_rms_nm": "load_error_vs_model_rms_nm"},
-    "drive-cycle": {"speed_error_max_pct": "speed_error_max_pct_after_first_launch"},
-}
-#: why a target is checked on another figure than its own
-FIGURE_REASONS = {
-    "load_error_vs_model_rms_nm": "a sliding wheel: (22) assumes no sliding, the model's own DM "
-                                  "load is the theoretical load (tests/test_scenario_split_mu.py)",
-    "speed_error_max_pct_after_first_launch": "the first launch runs with Table III's initial "
-                                              "Kp = 5 and misses 1 % with the Python reference too "
-                                              "(README, tests/test_scenario_drive_cycle.py)",
-}
-#: targets reported but not gated, with the reason
-UNGATED = {
-    "split-mu": {"max_lateral_deviation_m":
-                 "not a target of the split-mu test condition (tests/test_scenario_split_mu.py); "
-                 "the f64 reference misses it the same way"},
-}
-#: end of the drive cycle's first launch (s)
-FIRST_LAUNCH_END = 30.0
+from ..scenarios.metrics import (FIGURE_REASONS, FIRST_LAUNCH_END, TARGET_FIGURES,  # noqa: F401
+                                 UNGATED, gated_targets_met, speed_error_after, targets_met)
 
 
 class CController:
@@ -137,48 +113,8 @@ def run_scenario(name: str, cfg, make_controller, duration: float | None = None,
     t0 = time.perf_counter()
     trace = simulate(scenario, cfg, make_controller, duration=duration, progress=progress)
     seconds = time.perf_counter() - t0
-    metrics = compute_metrics(trace, cfg.controller.sample_time)
-    metrics["speed_error_max_pct_after_first_launch"] = speed_error_after(trace, FIRST_LAUNCH_END)
+    metrics = compute_metrics(trace, cfg.controller.sample_time, name)
     return trace, metrics, seconds
-
-
-def speed_error_after(trace, t_start: float) -> float:
-    """Max dyno speed error after t_start in % of the largest reference (both sides),
-    as tests/test_scenario_drive_cycle.py computes it; NaN when the trace is shorter."""
-    later = trace["t"] > t_start
-    if not np.any(later):
-        return float("nan")
-    worst = 0.0
-    for side in ("l", "r"):
-        ref = trace[f"omega_ref_{side}"]
-        err = np.abs(trace[f"omega_dm_{side}"] - ref)
-        worst = max(worst, 100.0 * float(np.max(err[later])) / float(np.max(np.abs(ref))))
-    return worst
-
-
-def targets_met(scenario: str, metrics: dict) -> dict:
-    """The paper's targets against the scenario's figures (split-mu: load vs model)."""
-    from ..scenarios.metrics import TARGETS
-
-    out = {}
-    for key, limit in TARGETS.items():
-        figure = TARGET_FIGURES.get(scenario, {}).get(key, key)
-        value = float(metrics[figure])
-        if not np.isfinite(value) and figure != key:      # window shorter than the first launch
-            figure, value = key, float(metrics[key])
-        ungated = UNGATED.get(scenario, {}).get(key)
-        note = ungated
-        if figure != key:
-            note = (f"checked on {figure}: {FIGURE_REASONS.get(figure, '')}; {key} itself "
-                    f"{float(metrics[key]):.3g}")
-        out[key] = {"figure": figure, "value": value, "target": limit,
-                    "met": bool(np.isfinite(value) and value <= limit),
-                    "gated": ungated is None, **({"note": note} if note else {})}
-    return out
-
-
-def gated_targets_met(targets: dict) -> bool:
-    return all(t["met"] for t in targets.values() if t["gated"])
 
 
 @dataclass
