@@ -125,6 +125,32 @@ def test_floor_and_pow2_use_the_portable_helpers():
     assert em.helpers == ["dynogen_floor_inline_f32", "dynogen_pow2i_inline_f32"]
 
 
+@pytest.mark.parametrize("precision", ["f64", "f32"])
+def test_pow2_drops_its_clamp_only_where_the_graph_bounds_k(precision):
+    ops = SXOps(precision)
+    c = ops.const
+
+    def bounded(v):        # exp_nonpositive's k: floor(fmax(-(x*x / (2*b*b)), x_min) a + 1/2)
+        x = -((v["x"] * v["x"]) / (c(2.0) * (v["b"] * v["b"])))
+        xc = ops.fmax(x, c(-87.0))
+        return {"y": ops.pow2i(ops.floor(xc * c(1.4426950216e+00) + c(0.5)))}
+
+    def unbounded(v):      # no upper bound on k
+        xc = ops.fmax(v["x"], c(-87.0))
+        return {"y": ops.pow2i(ops.floor(xc * c(1.4426950216e+00) + c(0.5)))}
+
+    def too_low(v):        # lower bound outside the tables
+        xc = ops.fmax(-(v["x"] * v["x"]), c(-1.0e6))
+        return {"y": ops.pow2i(ops.floor(xc))}
+
+    helper = f"dynogen_pow2i_nonpos_inline_{precision}"
+    em = emit.emit_function(_traced(["x", "b"], {"y": "real"}, bounded), precision)
+    assert helper in em.helpers
+    for fn in (unbounded, too_low):
+        em = emit.emit_function(_traced(["x"], {"y": "real"}, fn), precision)
+        assert helper not in em.helpers and f"dynogen_pow2i_inline_{precision}" in em.helpers
+
+
 def test_comment_text_is_safe_inside_a_c_comment():
     text = emit.c_comment_text("a */ b /* c // d ??= e \u00e9")
     assert "*/" not in text and "/*" not in text and "//" not in text and "??" not in text

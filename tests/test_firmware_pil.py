@@ -85,8 +85,8 @@ def test_metrics_present(pil_runs, target, precision):
 # generated step does not reach them yet (README, "Processor in the loop"); pil.json
 # reports each target with its figure. These budgets are the measured figures plus
 # about 5 %: they catch a regression, they do not claim the targets.
-BUDGET = {("cortex-m4f", "f32"): (1350, 256), ("cortex-m7", "f64"): (1400, 608),
-          ("cortex-m7", "f32"): (1400, 280)}
+BUDGET = {("cortex-m4f", "f32"): (1266, 256), ("cortex-m7", "f64"): (1324, 608),
+          ("cortex-m7", "f32"): (1303, 280)}
 
 
 @pytest.mark.parametrize("target,precision", CONFIGS)

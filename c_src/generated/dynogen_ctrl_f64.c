@@ -346,7 +346,7 @@ void dynogen_ctrl_step_f64(dynogen_ctrl_f64_t *S, const dynogen_ctrl_in_f64_t *i
         /* > > > elementary._reduced_exp line 82: lo = k * c(k_.ln2_lo) */
         const float64_t t68 = t65 * 1.9082149292705877e-10;
         /* > > > elementary._reduced_exp line 88: return ops.where(x < c(k_.x_min), c(0.0), y * ops.pow2i(k)) */
-        const float64_t t69 = dynogen_pow2i_inline_f64(t65);
+        const float64_t t69 = dynogen_pow2i_nonpos_inline_f64(t65);
         /* > > > elementary._reduced_exp line 83: r = hi - lo */
         const float64_t t70 = t67 - t68;
         /* > > > elementary._reduced_exp line 84: t = r * r */
@@ -401,7 +401,7 @@ void dynogen_ctrl_step_f64(dynogen_ctrl_f64_t *S, const dynogen_ctrl_in_f64_t *i
         /* > > > elementary._reduced_exp line 82: lo = k * c(k_.ln2_lo) */
         const float64_t t107 = t104 * 1.9082149292705877e-10;
         /* > > > elementary._reduced_exp line 88: return ops.where(x < c(k_.x_min), c(0.0), y * ops.pow2i(k)) */
-        const float64_t t108 = dynogen_pow2i_inline_f64(t104);
+        const float64_t t108 = dynogen_pow2i_nonpos_inline_f64(t104);
         /* > > > elementary._reduced_exp line 83: r = hi - lo */
         const float64_t t109 = t106 - t107;
         /* > > > elementary._reduced_exp line 84: t = r * r */
@@ -456,7 +456,7 @@ void dynogen_ctrl_step_f64(dynogen_ctrl_f64_t *S, const dynogen_ctrl_in_f64_t *i
         /* > > > elementary._reduced_exp line 82: lo = k * c(k_.ln2_lo) */
         const float64_t t146 = t143 * 1.9082149292705877e-10;
         /* > > > elementary._reduced_exp line 88: return ops.where(x < c(k_.x_min), c(0.0), y * ops.pow2i(k)) */
-        const float64_t t147 = dynogen_pow2i_inline_f64(t143);
+        const float64_t t147 = dynogen_pow2i_nonpos_inline_f64(t143);
         /* > > > elementary._reduced_exp line 83: r = hi - lo */
         const float64_t t148 = t145 - t146;
         /* > > > elementary._reduced_exp line 84: t = r * r */
@@ -511,7 +511,7 @@ void dynogen_ctrl_step_f64(dynogen_ctrl_f64_t *S, const dynogen_ctrl_in_f64_t *i
         /* > > > elementary._reduced_exp line 82: lo = k * c(k_.ln2_lo) */
         const float64_t t185 = t182 * 1.9082149292705877e-10;
         /* > > > elementary._reduced_exp line 88: return ops.where(x < c(k_.x_min), c(0.0), y * ops.pow2i(k)) */
-        const float64_t t186 = dynogen_pow2i_inline_f64(t182);
+        const float64_t t186 = dynogen_pow2i_nonpos_inline_f64(t182);
         /* > > > elementary._reduced_exp line 83: r = hi - lo */
         const float64_t t187 = t184 - t185;
         /* > > > elementary._reduced_exp line 84: t = r * r */
@@ -566,7 +566,7 @@ void dynogen_ctrl_step_f64(dynogen_ctrl_f64_t *S, const dynogen_ctrl_in_f64_t *i
         /* > > > elementary._reduced_exp line 82: lo = k * c(k_.ln2_lo) */
         const float64_t t224 = t221 * 1.9082149292705877e-10;
         /* > > > elementary._reduced_exp line 88: return ops.where(x < c(k_.x_min), c(0.0), y * ops.pow2i(k)) */
-        const float64_t t225 = dynogen_pow2i_inline_f64(t221);
+        const float64_t t225 = dynogen_pow2i_nonpos_inline_f64(t221);
         /* > > > elementary._reduced_exp line 83: r = hi - lo */
         const float64_t t226 = t223 - t224;
         /* > > > elementary._reduced_exp line 84: t = r * r */
@@ -621,7 +621,7 @@ void dynogen_ctrl_step_f64(dynogen_ctrl_f64_t *S, const dynogen_ctrl_in_f64_t *i
         /* > > > elementary._reduced_exp line 82: lo = k * c(k_.ln2_lo) */
         const float64_t t263 = t260 * 1.9082149292705877e-10;
         /* > > > elementary._reduced_exp line 88: return ops.where(x < c(k_.x_min), c(0.0), y * ops.pow2i(k)) */
-        const float64_t t264 = dynogen_pow2i_inline_f64(t260);
+        const float64_t t264 = dynogen_pow2i_nonpos_inline_f64(t260);
         /* > > > elementary._reduced_exp line 83: r = hi - lo */
         const float64_t t265 = t262 - t263;
         /* > > > elementary._reduced_exp line 84: t = r * r */
