@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from itertools import product
 from math import prod
-from typing import Any, Callable, Iterable, Iterator
+from typing import Any, Iterable, Iterator
 
 
 @dataclass(frozen=True)
@@ -51,12 +51,6 @@ def element_names(signals: Iterable[Signal]) -> Iterator[str]:
         else:
             for idx in product(*(range(n) for n in sig.shape)):
                 yield sig.name + "".join(f"[{i}]" for i in idx)
-
-
-def map_values(signals: Iterable[Signal], values: Values, fn: Callable[[Any], Any]) -> Values:
-    """Apply `fn` to every scalar element, keeping the shapes."""
-    signals = list(signals)
-    return unflatten(signals, [fn(v) for v in flatten(signals, values)])
 
 
 def _flat(value: Any, depth: int) -> list:
