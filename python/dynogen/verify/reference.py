@@ -207,7 +207,9 @@ class Comparison:
             n = sum(s.values for s in self.signals)
             return f"bit-identical: {len(self.signals)} signals, {n} values, 0 ULP"
         lines = list(self.problems)
-        for s in self.mismatching()[:limit]:
+        # earliest divergence first: where to start looking
+        order = sorted(self.mismatching(), key=lambda s: (s.first_mismatch or {}).get("step", 0))
+        for s in order[:limit]:
             fm = s.first_mismatch or {}
             ulp = "NaN mismatch" if s.max_ulp == int(NAN_MISMATCH) else f"max {s.max_ulp} ULP"
             lines.append(f"{s.name}: {s.mismatches} of {s.values} differ ({ulp}); first at step "
