@@ -327,6 +327,9 @@ void dynogen_ctrl_init{sfx}(dynogen_ctrl{sfx}_t *S, const dynogen_ctrl_params{sf
 void dynogen_ctrl_reset{sfx}(dynogen_ctrl{sfx}_t *S);
 void dynogen_ctrl_step{sfx}(dynogen_ctrl{sfx}_t *S, const dynogen_ctrl_in{sfx}_t *in, dynogen_ctrl_out{sfx}_t *out);
 extern dynogen_ctrl_params{sfx}_t dynogen_ctrl_default_params{sfx};  /* const in C; cffi ABI mode reads it as a variable */
+void dynogen_ctrl_state_values{sfx}(const dynogen_ctrl_state{sfx}_t *src, {real} *values);
+void dynogen_ctrl_params_values{sfx}(const dynogen_ctrl_params{sfx}_t *src, {real} *values);
+void dynogen_ctrl_out_values{sfx}(const dynogen_ctrl_out{sfx}_t *src, {real} *values);
 """
 
 

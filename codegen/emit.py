@@ -21,12 +21,12 @@ slots CasADi reuses. The emitter
    round-trip digits (float32-rounded with an `f` suffix in f32).
 Every real operation keeps its operands through all of this, so the results are the
 reference's, bit for bit.
-Only + - * /, comparisons, logic, selects and two exact helpers from c_src/dynogen_math.h
-(OP_FLOOR and OP_POW with constant base 2) are accepted; any other operation (it would
+Only + - * /, comparisons, logic, selects and one exact helper from c_src/dynogen_math.h
+(OP_POW with constant base 2) are accepted; any other operation (it would
 need libm) is an error naming the operation. 2^k calls the helper's variant without the
 range clamp where a conservative interval pass over the graph (`value_ranges`) proves k
-a non-NaN value in [-b, 0] (the exp of (25), whose argument fmax clamps from below and
-which is a negated quotient of squares); the result is the same.
+a non-NaN value in [-128, 0] (the exp of (25), whose exponent is a quotient of squares
+clamped from above); that variant is cheaper, the result the same.
 """
 from __future__ import annotations
 
@@ -96,7 +96,7 @@ def c_literal(value: float, precision: str) -> str:
 # --------------------------------------------------------------------------------------
 @dataclass
 class Node:
-    op: str                      # input, const, bin, cmp, logic, not, neg, select, floor, pow2i
+    op: str                      # input, const, bin, cmp, logic, not, neg, select, pow2i
     args: tuple[int, ...] = ()
     sym: str = ""                # C operator for bin/cmp/logic
     value: float = 0.0           # const
@@ -162,8 +162,6 @@ def to_ssa(tf: TracedFunction) -> SSA:
             node = Node("bin", (args[0], args[0]), sym="+")
         elif op == casadi.OP_IF_ELSE_ZERO:
             node = Node("iez", args[:2])
-        elif op == casadi.OP_FLOOR:
-            node = Node("floor", args[:1])
         elif op == casadi.OP_POW:
             base = nodes[args[0]]
             if base.op != "const" or base.value != 2.0:
@@ -173,7 +171,7 @@ def to_ssa(tf: TracedFunction) -> SSA:
         else:
             raise CodegenError(f"unsupported operation {OP_NAMES.get(op, op)} at instruction {k}: "
                                "it would need libm (only + - * /, comparisons, logic, if_else, "
-                               "floor and 2**k are emitted)")
+                               "and 2**k are emitted)")
         node.index = k
         node.origin = origin
         key = (node.op, node.sym, node.args)
@@ -238,7 +236,7 @@ def type_values(ssa: SSA, precision: str) -> None:
 
     n0 = len(nodes)
     for node in nodes[:n0]:
-        if node.op in ("bin", "neg", "floor", "pow2i", "cmp"):
+        if node.op in ("bin", "neg", "pow2i", "cmp"):
             node.args = tuple(as_kind(a, "real", node) for a in node.args)
         elif node.op in ("logic", "not"):
             node.args = tuple(as_kind(a, "bool", node) for a in node.args)
@@ -727,8 +725,8 @@ HELPER_ORDER = ("sel", "selu", "selc", "and", "or", "not")
 # --------------------------------------------------------------------------------------
 _TOP = (-math.inf, math.inf, True)       # (lowest, highest, may be NaN)
 
-# bias b of the pow2i tables: dynogen_pow2i_nonpos_inline_* needs -b <= k <= 0, not NaN
-POW2I_BIAS = {"f64": 1024.0, "f32": 128.0}
+# dynogen_pow2i_nonpos_inline_* (one table in either precision) needs -128 <= k <= 0, not NaN
+POW2I_NONPOS_LOWEST = -128.0
 
 
 def value_ranges(nodes: list[Node], roots, precision: str) -> dict[int, tuple[float, float, bool]]:
@@ -774,9 +772,6 @@ def value_ranges(nodes: list[Node], roots, precision: str) -> dict[int, tuple[fl
             rng = (node.value, node.value, False)
         elif node.op == "neg":
             rng = (-a[0][1], -a[0][0], a[0][2])
-        elif node.op == "floor":
-            rng = (math.floor(a[0][0]) if math.isfinite(a[0][0]) else a[0][0],
-                   math.floor(a[0][1]) if math.isfinite(a[0][1]) else a[0][1], a[0][2])
         elif node.op == "select":
             c, x, y = node.args
             ra = refine(a[1], c, x, True)
@@ -802,10 +797,10 @@ def value_ranges(nodes: list[Node], roots, precision: str) -> dict[int, tuple[fl
     return out
 
 
-def pow2i_nonpos(rng: tuple[float, float, bool], precision: str) -> bool:
-    """May 2^k be computed without the range clamp (k proven in [-b, 0], not NaN)?"""
+def pow2i_nonpos(rng: tuple[float, float, bool]) -> bool:
+    """May 2^k be computed without the range clamp (k proven in [-128, 0], not NaN)?"""
     lo, hi, nan = rng
-    return not nan and lo >= -POW2I_BIAS[precision] and hi <= 0.0
+    return not nan and lo >= POW2I_NONPOS_LOWEST and hi <= 0.0
 
 
 def helper_name(kind: str, precision: str) -> str:
@@ -935,9 +930,9 @@ def emit_function(tf: TracedFunction, precision: str, indent: str = "    ",
         elif node.op == "select":
             expr = call({"real": "sel", "uint": "selu", "bool": "selc"}[node.kind], a)
             counts["select"] += 1
-        elif node.op in ("floor", "pow2i"):
-            helper = f"dynogen_{node.op}_inline_{precision}"
-            if node.op == "pow2i" and pow2i_nonpos(ranges(node.args[0]), precision):
+        elif node.op == "pow2i":
+            helper = f"dynogen_pow2i_inline_{precision}"
+            if pow2i_nonpos(ranges(node.args[0])):
                 helper = f"dynogen_pow2i_nonpos_inline_{precision}"
             helpers.add(helper)
             expr = f"{helper}({a[0]})"

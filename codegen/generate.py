@@ -113,6 +113,16 @@ def _fields(signals, precision):
     return [{"decl": d.ljust(width), "doc": _doc(s)} for d, s in zip(decls, signals)]
 
 
+def _flat_view(kind: str, count_name: str, what: str, signals, precision: str) -> dict:
+    """A `<prefix>_<kind>_values` function: the real elements of a struct as one array,
+    in declaration order, arrays row-major (the order of signals.flatten)."""
+    reals = [s for s in signals if s.ctype != "uint32"]
+    elements = list(sigmod.element_names(reals))
+    return {"kind": kind, "what": what, "count": len(elements),
+            "macro": f"{PREFIX.upper()}_N_{count_name}_{precision.upper()}",
+            "struct": f"{PREFIX}_{kind}_{precision}_t", "elements": elements}
+
+
 def _docstring_lines(text: str, start: str | None = None) -> list[str]:
     lines = text.strip("\n").splitlines()
     if start is not None:
@@ -189,6 +199,12 @@ def generate(cfg, precisions=("f64", "f32")) -> Generated:
                    state_fields=_fields(tc.state, precision),
                    in_fields=_fields(tc.inputs, precision),
                    out_fields=_fields(tc.outputs, precision),
+                   real_type=emit.CTYPE[precision],
+                   flat_views=[_flat_view("state", "STATE", "the state", tc.state, precision),
+                               _flat_view("params", "PARAMS", "the parameters", tc.params,
+                                          precision),
+                               _flat_view("out", "OUT_REALS", "the outputs but status",
+                                          tc.outputs, precision)],
                    reset_body=reset.lines, step_body=step.lines,
                    local_helpers=[emit.helper_definition(k, precision) for k in kinds],
                    params_init=inits, uses_infinity=uses_inf)

@@ -187,14 +187,12 @@ def test_vectors(params: dict, m: int, n: int, count: int, seed: int = 1,
         st = state_random(0.05)
         c0 = snpi_rbf.initial_state(params, float_ops("f64"))["c"][j]
         s = unflatten(st_sig, st)
-        s["u_prev"] = c0[0] * params["rbf_torque_scale"]
-        s["y_prev"] = c0[1] * params["rbf_speed_scale"]
-        s["y_prev2"] = c0[2] * params["rbf_speed_scale"]
+        s["rbf_x"] = tuple(c0)
         s["c"] = tuple(tuple(c0) if k == j else s["c"][k] for k in range(m))
         cases.append((flatten(st_sig, s), inputs_random()))
     for big in (1e4, 1e6):
         s = unflatten(st_sig, state_random())
-        s["u_prev"], s["y_prev"], s["y_prev2"] = big, -big, big
+        s["rbf_x"] = (big, -big, big)
         cases.append((flatten(st_sig, s), inputs_random()))
     # base widths at their minimum, weights and gains large
     s = unflatten(st_sig, state_random())

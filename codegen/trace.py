@@ -82,9 +82,6 @@ class SXOps(FloatOps):
     def logic_not(a):
         return casadi.logic_not(a)
 
-    def floor(self, x):
-        return casadi.floor(x)
-
     def pow2i(self, k):
         return 2.0 ** k
 

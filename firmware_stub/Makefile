@@ -65,9 +65,17 @@ CSTD := -std=c99 -ffp-contract=off -fno-fast-math
 WARN := -Wall -Wextra -Wpedantic -Wconversion -Wdouble-promotion -Wshadow -Wcast-qual \
         -Wstrict-prototypes -Wmissing-prototypes -Wundef -Werror
 OPT := -O2 -g
-# The generated controller is one long straight-line function: -O3 executes about
-# 14 % fewer instructions per step than -O2 at the same size and stack (measured).
-CTRL_OPT := -O3 -g
+# The generated controller is one long straight-line function whose cost is register
+# pressure. Measured with `dynogen pil` (instructions per step max, step stack; M4F f32,
+# M7 f64, M7 f32):
+#   -O3 / -O2                                   1006 1082 1041 / 232 568 240 B
+#   -O2 -fno-schedule-insns -fno-tree-pre       913  994  950  /  96 256  96 B
+#   ... -flive-range-shrinkage (below)          904  989  940  /  96 248  96 B
+# The pre-register-allocation scheduler lengthens live ranges; PRE turns each Gaussian's
+# argument clamp into a branch around a constant-folded copy of exp(), which splits the
+# step into blocks, and across blocks the compiler spills state values it could
+# otherwise load again. None of these options changes a floating-point result.
+CTRL_OPT := -O2 -g -fno-schedule-insns -fno-tree-pre -flive-range-shrinkage
 DEFS := -DFW_PRECISION_$(PREC_UPPER)
 ifeq ($(VARIANT),pil)
   DEFS += -DFW_PIL -DFW_FAULT_TEST=$(FAULT_TEST)

@@ -118,11 +118,14 @@ def test_unsupported_operations_are_refused_with_their_name():
         emit.emit_function(tf, "f64")
 
 
-def test_floor_and_pow2_use_the_portable_helpers():
+def test_floor_is_refused_and_pow2_uses_the_portable_helper():
+    tf = _traced(["x"], {"y": "real"}, lambda v: {"y": casadi.floor(v["x"])})
+    with pytest.raises(emit.CodegenError, match="OP_FLOOR"):
+        emit.emit_function(tf, "f32")
     ops = SXOps("f32")
-    tf = _traced(["x"], {"y": "real"}, lambda v: {"y": ops.pow2i(ops.floor(v["x"]))})
+    tf = _traced(["x"], {"y": "real"}, lambda v: {"y": ops.pow2i(v["x"])})
     em = emit.emit_function(tf, "f32")
-    assert em.helpers == ["dynogen_floor_inline_f32", "dynogen_pow2i_inline_f32"]
+    assert em.helpers == ["dynogen_pow2i_inline_f32"]
 
 
 @pytest.mark.parametrize("precision", ["f64", "f32"])
@@ -130,18 +133,20 @@ def test_pow2_drops_its_clamp_only_where_the_graph_bounds_k(precision):
     ops = SXOps(precision)
     c = ops.const
 
-    def bounded(v):        # exp_nonpositive's k: floor(fmax(-(x*x / (2*b*b)), x_min) a + 1/2)
+    shift = c(12582912.0 if precision == "f32" else 6755399441055744.0)
+
+    def nearest(v):        # exp's k: x / ln2 rounded to an integer
+        return (v * c(1.4426950216e+00) + shift) - shift
+
+    def bounded(v):        # exp_nonpositive's k: of fmax(-(x*x / (2*b*b)), x_min)
         x = -((v["x"] * v["x"]) / (c(2.0) * (v["b"] * v["b"])))
-        xc = ops.fmax(x, c(-87.0))
-        return {"y": ops.pow2i(ops.floor(xc * c(1.4426950216e+00) + c(0.5)))}
+        return {"y": ops.pow2i(nearest(ops.fmax(x, c(-87.0))))}
 
     def unbounded(v):      # no upper bound on k
-        xc = ops.fmax(v["x"], c(-87.0))
-        return {"y": ops.pow2i(ops.floor(xc * c(1.4426950216e+00) + c(0.5)))}
+        return {"y": ops.pow2i(nearest(ops.fmax(v["x"], c(-87.0))))}
 
     def too_low(v):        # lower bound outside the tables
-        xc = ops.fmax(-(v["x"] * v["x"]), c(-1.0e6))
-        return {"y": ops.pow2i(ops.floor(xc))}
+        return {"y": ops.pow2i(nearest(ops.fmax(-(v["x"] * v["x"]), c(-1.0e6))))}
 
     helper = f"dynogen_pow2i_nonpos_inline_{precision}"
     em = emit.emit_function(_traced(["x", "b"], {"y": "real"}, bounded), precision)

@@ -70,6 +70,29 @@ def test_default_parameters_and_init_reset(ours, precision):
 
 
 @pytest.mark.parametrize("precision", ["f64", "f32"])
+def test_values_functions_give_the_reference_element_order(ours, precision):
+    """dynogen_ctrl_{state,params,out}_values_*: every real element, in the order of the
+    reference model's flatten (what the PIL records and any logger rely on)."""
+    ctl, ffi, sfx = ours[precision], ours[precision].ffi, "_" + precision
+    state = R.test_vectors(PARAMS, M, N, 30, precision=precision)[-1][0]
+    ctl.set_state(state)
+    inst = ctl._inst
+    n_state, n_par = len(state), len(_params_flat(precision))
+    got = ffi.new(f"{'float' if precision == 'f32' else 'double'}[{n_state}]")
+    getattr(ctl.lib, f"dynogen_ctrl_state_values{sfx}")(ffi.addressof(inst.state), got)
+    assert [R.bits(v, precision) for v in got] == [R.bits(v, precision) for v in state]
+    got = ffi.new(f"{'float' if precision == 'f32' else 'double'}[{n_par}]")
+    getattr(ctl.lib, f"dynogen_ctrl_params_values{sfx}")(ffi.addressof(inst.params), got)
+    assert [R.bits(v, precision) for v in got] == [R.bits(v, precision) for v in _params_flat(precision)]
+    outs = ctl.step(state, [10.0, 0.0, 9.0, 100.0, 1.0])[n_state:]
+    real_outputs = [s.name for s in snpi_rbf.OUTPUTS if s.ctype != "uint32"]
+    assert len(real_outputs) == 6 and snpi_rbf.OUTPUTS[-1].name == "status"
+    got = ffi.new(f"{'float' if precision == 'f32' else 'double'}[6]")
+    getattr(ctl.lib, f"dynogen_ctrl_out_values{sfx}")(ctl._out, got)
+    assert [R.bits(v, precision) for v in got] == [R.bits(v, precision) for v in outs[:6]]
+
+
+@pytest.mark.parametrize("precision", ["f64", "f32"])
 def test_emitted_c_equals_reference_and_casadi_c(ours, casadi_c, precision):
     ops = float_ops(precision)
     pflat = _params_flat(precision)
@@ -134,7 +157,7 @@ def test_simplified_trace_is_caught(tmp_path):
     for case, (s, u) in enumerate(R.test_vectors(PARAMS, M, N, 100, seed=7)):
         R.compare(ctl.step(s, u), R.reference_step(s, u, PARAMS, M, N, float_ops("f64")), "f64",
                   case, NAMES, result=cmp)
-    assert {name for _, name, _, _ in cmp.mismatches} >= {"torque_cmd", "u_prev"}
+    assert {name for _, name, _, _ in cmp.mismatches} >= {"torque_cmd", "rbf_x[0]"}
 
 
 # -- the hand-written helpers against their Python twins ---------------------------------
@@ -145,24 +168,9 @@ def math_lib(tmp_path_factory):
     lib = compilers.build_shared([compilers.C_SRC / "dynogen_math.c"], out / "libdynogen_math.so",
                                  compilers.include_flags())
     ffi = cffi.FFI()
-    ffi.cdef("double dynogen_floor_f64(double); float dynogen_floor_f32(float);"
-             "double dynogen_pow2i_f64(double); float dynogen_pow2i_f32(float);")
+    ffi.cdef("double dynogen_pow2i_f64(double); float dynogen_pow2i_f32(float);"
+             "double dynogen_pow2i_nonpos_f64(double); float dynogen_pow2i_nonpos_f32(float);")
     return ffi.dlopen(str(lib))
-
-
-def test_floor_matches_math_floor(math_lib):
-    rng = random.Random(9)
-    xs = [0.0, -0.0, 0.5, -0.5, 1.0, -1.0, 1.5, -1.5, 2.0 ** 31 - 1, -(2.0 ** 31) + 0.5,
-          math.nextafter(1.0, 0.0), -math.nextafter(1.0, 0.0), 5e-324, -5e-324, 2.0 ** 30 + 0.5,
-          -(2.0 ** 30) - 0.25]
-    xs += [rng.uniform(-1100.0, 1100.0) for _ in range(5000)]
-    xs += [rng.uniform(-2.0 ** 31 + 1, 2.0 ** 31 - 1) for _ in range(2000)]
-    for x in xs:
-        assert R.bits(math_lib.dynogen_floor_f64(x), "f64") == R.bits(float(math.floor(x)), "f64"), x
-        x32 = float(np.float32(x))
-        if abs(x32) < 2.0 ** 31:
-            assert R.bits(math_lib.dynogen_floor_f32(x32), "f32") == \
-                R.bits(np.float32(math.floor(x32)), "f32"), x32
 
 
 def test_pow2i_matches_ldexp_on_its_domain(math_lib):
@@ -176,6 +184,16 @@ def test_pow2i_matches_ldexp_on_its_domain(math_lib):
     assert math_lib.dynogen_pow2i_f64(-5000.0) == math.ldexp(1.0, -1024)
     assert math_lib.dynogen_pow2i_f32(500.0) == math.ldexp(1.0, 127)
     assert math_lib.dynogen_pow2i_f32(-500.0) == math.ldexp(1.0, -128)
+
+
+def test_pow2i_nonpos_matches_ldexp_on_its_whole_domain(math_lib):
+    for k in range(-128, 1):
+        assert math_lib.dynogen_pow2i_nonpos_f64(float(k)) == math.ldexp(1.0, k), k
+    for k in range(-128, 1):
+        assert math_lib.dynogen_pow2i_nonpos_f32(float(k)) == float(np.float32(math.ldexp(1.0, k))), k
+    for zero in (0.0, -0.0):       # exp's k of a tiny argument may be a zero of either sign
+        assert math_lib.dynogen_pow2i_nonpos_f64(zero) == 1.0
+        assert math_lib.dynogen_pow2i_nonpos_f32(zero) == 1.0
 
 
 @pytest.mark.parametrize("precision", ["f64", "f32"])

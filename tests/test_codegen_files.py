@@ -132,7 +132,7 @@ def test_step_is_straight_line_single_assignment(fresh):
     """Straight-line code, except the one conditional store of the next state."""
     text = fresh.files["dynogen_ctrl_f64.c"]
     body = text[text.index("void dynogen_ctrl_step_f64("):]
-    body = body[body.index("{") + 1: body.rindex("}")]
+    body = body[body.index("{") + 1: body.index("\n}\n")]     # up to the step's closing brace
     branches = []
     for line in body.splitlines():
         code = line.strip()

@@ -41,8 +41,7 @@ def test_sxops_offers_every_floatops_method():
     missing = sorted(n for n in public if not callable(getattr(ops, n, None)))
     assert not missing, f"SXOps lacks {missing}"
     # the number-system specific ones are overridden, not inherited
-    for name in ("const", "where", "where_tree", "logic_and", "logic_or", "logic_not", "floor",
-                 "pow2i"):
+    for name in ("const", "where", "where_tree", "logic_and", "logic_or", "logic_not", "pow2i"):
         assert getattr(trace.SXOps, name) is not getattr(FloatOps, name), name
     with pytest.raises(ValueError):
         trace.SXOps("f16")
@@ -53,7 +52,6 @@ def test_sxops_builds_the_documented_operations():
     x, y = casadi.SX.sym("x"), casadi.SX.sym("y")
     sel = ops.where(x < y, x, y)
     assert sel.op() == casadi.OP_ADD and sel.dep(0).op() == casadi.OP_IF_ELSE_ZERO
-    assert ops.floor(x).op() == casadi.OP_FLOOR
     p = ops.pow2i(x)
     assert p.op() == casadi.OP_POW and p.dep(0).is_constant() and float(p.dep(0)) == 2.0
     assert ops.fmin(x, y).op() == casadi.OP_ADD          # a select, not OP_FMIN

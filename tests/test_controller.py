@@ -77,7 +77,7 @@ def test_rbf_updates_are_the_gradient_descent_of_J_including_h_in_delta_c():
     p = dict(P, alpha=0.0, eta_rbf=1e-3, rbf_base_width_min=1e-9)
     s = snpi_rbf.initial_state(p, F)
     x, yout = (0.4, 1.1, 0.9), 2.0
-    w, b, c, _ = snpi_rbf.rbf_identify(s, x, yout, p, F)
+    w, b, c, _, _ = snpi_rbf.rbf_identify(s, x, yout, p, F)
     h = 1e-6
 
     def grad(field, j, i=None):
@@ -103,7 +103,7 @@ def test_jacobian_29_is_the_derivative_of_the_network_output_in_u():
     p = dict(P, alpha=0.0, eta_rbf=0.0)
     s = snpi_rbf.initial_state(p, F)
     x, h = (0.4, 1.1, 0.9), 1e-6
-    _, _, _, dydu = snpi_rbf.rbf_identify(s, x, 0.0, p, F)
+    _, _, _, _, dydu = snpi_rbf.rbf_identify(s, x, 0.0, p, F)
     up = _loss(s, (x[0] + h, x[1], x[2]), 0.0)[1]
     down = _loss(s, (x[0] - h, x[1], x[2]), 0.0)[1]
     assert math.isclose(dydu, (up - down) / (2 * h), rel_tol=1e-6)
@@ -171,13 +171,21 @@ def test_command_stays_inside_the_dyno_limit_when_the_adhesion_band_lies_outside
             assert abs(out["torque_cmd"]) <= P["torque_max"], (domega, fx, out["torque_cmd"])
 
 
-def test_exp_nonpositive_is_exp_on_its_domain():
+def test_exp_neg_is_exp_of_the_clamped_negated_argument():
     from dynogen import elementary
     from dynogen.ops import FLOAT32
     rng = np.random.default_rng(7)
-    xs = [-0.0, 0.0, -1e-300, -745.5, -708.0, -707.9] + list(-rng.exponential(50.0, 2000))
-    for x in xs:
-        a, b = elementary.exp(x, F), elementary.exp_nonpositive(x, F)
-        assert math.copysign(1.0, a) == math.copysign(1.0, b) and a == b, x
-        x32 = FLOAT32.const(max(x, -100.0))
-        assert elementary.exp(x32, FLOAT32) == elementary.exp_nonpositive(x32, FLOAT32), x
+    q_max = elementary.EXP_NEG_ARGUMENT_MAX
+    qs = [0.0, 1e-300, math.nextafter(q_max, 0.0), q_max] + list(rng.exponential(20.0, 2000))
+    floors = {}
+    for ops in (F, FLOAT32):
+        floors[ops] = elementary.exp_neg(ops.const(q_max), ops)
+        assert math.isclose(float(floors[ops]), math.exp(-q_max), rel_tol=1e-6)
+        assert float(floors[ops]) > 1e6 * float(np.finfo(np.float32).tiny)   # far from subnormal
+    for q in qs:
+        for ops in (F, FLOAT32):
+            got, qo = elementary.exp_neg(ops.const(q), ops), ops.const(q)
+            assert got == (elementary.exp(-qo, ops) if qo < q_max else floors[ops]), (q, ops)
+    for q in (50.5, 87.5, 708.0, 1e30, math.inf, math.nan):
+        for ops in (F, FLOAT32):
+            assert elementary.exp_neg(ops.const(q), ops) == floors[ops], (q, ops)

@@ -81,16 +81,10 @@ def test_metrics_present(pil_runs, target, precision):
     assert saved["build"]["production_warnings"] == 0
 
 
-# Issue 5's targets are <= 1000 instructions per step and <= 256 B of stack. The
-# generated step does not reach them yet (README, "Processor in the loop"); pil.json
-# reports each target with its figure. These budgets are the measured figures plus
-# about 5 %: they catch a regression, they do not claim the targets.
-BUDGET = {("cortex-m4f", "f32"): (1266, 256), ("cortex-m7", "f64"): (1324, 608),
-          ("cortex-m7", "f32"): (1303, 280)}
-
-
 @pytest.mark.parametrize("target,precision", CONFIGS)
-def test_targets_are_reported_and_budgets_hold(pil_runs, target, precision):
+def test_issue_targets_are_met(pil_runs, target, precision):
+    """<= 1000 instructions per step, <= 256 B of step stack, <= 8 KiB controller .text,
+    a production image without warnings: each computed from the run's own figures."""
     report, _ = pil_runs(target, precision)
     assert report["equivalent"] and report["passed"]
     for name, t in report["targets"].items():
@@ -98,10 +92,12 @@ def test_targets_are_reported_and_budgets_hold(pil_runs, target, precision):
             assert t["met"] == (t["value"] <= t["limit"]), name
     assert report["targets_met"] == all(t["met"] for t in report["targets"].values() if t["applies"])
     t = report["targets"]
-    assert t["controller_text_bytes"]["met"] and t["production_warnings"]["met"]
-    insn_budget, stack_budget = BUDGET[(target, precision)]
-    assert t["instructions_per_step_max"]["value"] <= insn_budget
-    assert t["step_stack_bytes"]["value"] <= stack_budget
+    assert set(t) == {"instructions_per_step_max", "controller_text_bytes", "step_stack_bytes",
+                      "production_warnings"}
+    assert t["instructions_per_step_max"]["value"] == report["instructions_per_step"]["max"]
+    assert t["step_stack_bytes"]["value"] >= report["stack"]["measured_step_peak_bytes"]
+    assert all(v["applies"] and v["met"] for v in t.values()), t
+    assert report["targets_met"]
 
 
 def test_fault_handler_exits_instead_of_hanging(tmp_path):

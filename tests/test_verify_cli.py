@@ -37,7 +37,7 @@ def test_verify_json_has_every_figure(quick_run):
     assert "generated" in v["c_sources"]["origin"]
     for p in ("f64", "f32"):
         sig = v["open_loop"][p]["signals"]
-        assert {"torque_cmd", "status", "state.kp", "state.c_prev[5][2]"} <= set(sig)
+        assert {"torque_cmd", "status", "state.kp", "state.c_change[5][2]"} <= set(sig)
         assert all(s["max_ulp"] == 0 and s["first_mismatch"] is None and s["values"] > 0
                    for s in sig.values())
         assert set(v["compiler_matrix"][p]["toolchains"]) == {

@@ -56,9 +56,9 @@ def test_the_decisions_of_the_issue_are_all_there_and_covered(campaigns, precisi
 
 @pytest.mark.parametrize("precision", ["f64", "f32"])
 def test_no_select_is_dead_or_one_way(campaigns, precision):
-    """The Gaussians of (25) use exp_nonpositive, which has no upper argument clamp (the
-    argument is never positive), so no select of the step is provably dead; even the
-    strict gate, which accepts no exemption, passes."""
+    """The Gaussians of (25) use exp_neg, whose one clamp (the exponent at 50) the
+    argument can reach, so no select of the step is provably dead; even the strict gate,
+    which accepts no exemption, passes."""
     cov = campaigns[precision]
     assert cov.infeasible() == []
     strict = coverage.Coverage(cov.precision, cov.decisions, cov.steps, cov.file, cov.runs, strict=True)

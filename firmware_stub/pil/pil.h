@@ -19,9 +19,22 @@
 #if defined(FW_PRECISION_F32)
 typedef dynogen_ctrl_params_f32_t fw_ctrl_params_t;   /**< parameter struct */
 typedef dynogen_ctrl_state_f32_t fw_ctrl_state_t;     /**< state struct */
+/* the generated flat views, in the reference model's element order */
+#define fw_ctrl_state_values dynogen_ctrl_state_values_f32
+#define fw_ctrl_params_values dynogen_ctrl_params_values_f32
+#define fw_ctrl_out_values dynogen_ctrl_out_values_f32
+#define FW_CTRL_N_STATE DYNOGEN_CTRL_N_STATE_F32
+#define FW_CTRL_N_PARAMS DYNOGEN_CTRL_N_PARAMS_F32
+#define FW_CTRL_N_OUT_REALS DYNOGEN_CTRL_N_OUT_REALS_F32
 #else
 typedef dynogen_ctrl_params_f64_t fw_ctrl_params_t;
 typedef dynogen_ctrl_state_f64_t fw_ctrl_state_t;
+#define fw_ctrl_state_values dynogen_ctrl_state_values_f64
+#define fw_ctrl_params_values dynogen_ctrl_params_values_f64
+#define fw_ctrl_out_values dynogen_ctrl_out_values_f64
+#define FW_CTRL_N_STATE DYNOGEN_CTRL_N_STATE_F64
+#define FW_CTRL_N_PARAMS DYNOGEN_CTRL_N_PARAMS_F64
+#define FW_CTRL_N_OUT_REALS DYNOGEN_CTRL_N_OUT_REALS_F64
 #endif
 
 /** Inputs per step: omega_ref, domega_ref, omega_meas, fx_max, enable. */

@@ -12,9 +12,9 @@ between number systems goes through the namespace:
   `where_tree(c, a, b)` the same over a whole state (element by element when traced);
 - `fmin`/`fmax`: explicit selects with a fixed operand order (the second operand on a
   tie or NaN, as glibc's fmin does on a +-0 tie), never the library functions;
-- `floor` and `pow2i` (2**k for an integer-valued k): exact functions, backed in C by
-  portable helpers in `c_src/dynogen_math.c`;
-- `exp`, `exp_nonpositive` (x <= 0 only): the portable exponential of
+- `pow2i` (2**k for an integer-valued k): an exact function, backed in C by the
+  portable helpers of `c_src/dynogen_math.h`;
+- `exp`, `exp_neg` (exp(-q) of a q >= 0): the portable exponential of
   `dynogen.elementary`, built on the above.
 Divisions in the controller are by quantities kept away from zero, so Python's
 ZeroDivisionError can never differ from C's inf/NaN there.
@@ -64,17 +64,14 @@ class FloatOps:
     def fmax(self, a, b):
         return self.where(a > b, a, b)
 
-    def floor(self, x):
-        return self.const(math.floor(x))
-
     def pow2i(self, k):
         return self.const(math.ldexp(1.0, int(k)))
 
     def exp(self, x):
         return elementary.exp(x, self)
 
-    def exp_nonpositive(self, x):
-        return elementary.exp_nonpositive(x, self)
+    def exp_neg(self, q):
+        return elementary.exp_neg(q, self)
 
     def to_float(self, x) -> float:
         return float(x)
@@ -88,9 +85,6 @@ class Float32Ops(FloatOps):
     @staticmethod
     def const(x: float):
         return np.float32(x)
-
-    def floor(self, x):
-        return np.float32(math.floor(float(x)))
 
     def pow2i(self, k):
         return np.float32(math.ldexp(1.0, int(k)))

@@ -23,6 +23,13 @@ Deviations from the printed paper (README, "Model notes"):
     rbf_speed_scale), for which Table III's initial B, C, W are given; (29) is scaled
     back to rad/s per N*m.
   * base widths are kept >= rbf_base_width_min so (25) and (29) never divide by zero.
+  * the inherited (momentum) terms alpha (w(k-1) - w(k-2)) of (27), (28) keep the last
+    change w(k-1) - w(k-2) in the state rather than w(k-2): the new change is
+    Delta w + alpha * (last change), the new weight w(k-1) plus it. The same in exact
+    arithmetic, one subtraction and one stored copy fewer per network element; a
+    width clamped by its floor keeps the change it actually made.
+  * (25) clamps the Gaussian's exponent at EXP_NEG_ARGUMENT_MAX (elementary.exp_neg):
+    h_j >= exp(-50) = 1.9e-22.
   * the tuning (24) uses max(dy/du, 0): the Jacobian of a torque-driven inertia is
     positive, and a negative estimate carries no information on the direction of the
     gains: it comes from the DM torque, which the network does not see and which moves
@@ -67,15 +74,14 @@ def state_signals(m: int, n: int) -> tuple[Signal, ...]:
         Signal("kp", unit="N*m*s/rad", doc="Kp(k-1)"),
         Signal("ki", unit="N*m/rad", doc="Ki(k-1)"),
         Signal("xi", unit="rad", doc="integral of the speed error xc_i(k-1) (23)"),
-        Signal("u_prev", unit="N*m", doc="u(k-1), RBF input x1"),
-        Signal("y_prev", unit="rad/s", doc="y(k-1), RBF input x2"),
-        Signal("y_prev2", unit="rad/s", doc="y(k-2), RBF input x3"),
+        Signal("rbf_x", (n,), doc="RBF input X(k-1) = [u(k-1) / rbf_torque_scale, "
+                                  "y(k-1) / rbf_speed_scale, y(k-2) / rbf_speed_scale]"),
         Signal("w", (m,), doc="RBF output weights w_j(k-1)"),
-        Signal("w_prev", (m,), doc="w_j(k-2), momentum term of (27)"),
+        Signal("w_change", (m,), doc="w_j(k-1) - w_j(k-2), inherited (momentum) term of (27)"),
         Signal("b", (m,), doc="RBF base widths b_j(k-1)"),
-        Signal("b_prev", (m,), doc="b_j(k-2), momentum term of (28)"),
+        Signal("b_change", (m,), doc="b_j(k-1) - b_j(k-2), inherited (momentum) term of (28)"),
         Signal("c", (m, n), doc="RBF centres c_ji(k-1), node j, input i"),
-        Signal("c_prev", (m, n), doc="c_ji(k-2), momentum term of (28)"),
+        Signal("c_change", (m, n), doc="c_ji(k-1) - c_ji(k-2), inherited (momentum) term of (28)"),
     )
 
 
@@ -133,50 +139,57 @@ def params_in(p: dict, ops) -> dict:
 def initial_state(p: dict, ops) -> dict:
     """State after init/reset: Table III's initial gains and network, zero history."""
     zero = ops.const(0.0)
+    m, n = len(p["w_initial"]), len(p["c_initial"][0])
     return {
         "kp": p["kp_initial"], "ki": p["ki_initial"], "xi": zero,
-        "u_prev": zero, "y_prev": zero, "y_prev2": zero,
-        "w": p["w_initial"], "w_prev": p["w_initial"],
-        "b": p["b_initial"], "b_prev": p["b_initial"],
-        "c": p["c_initial"], "c_prev": p["c_initial"],
+        "rbf_x": (zero,) * n,
+        "w": p["w_initial"], "w_change": (zero,) * m,
+        "b": p["b_initial"], "b_change": (zero,) * m,
+        "c": p["c_initial"], "c_change": ((zero,) * n,) * m,
     }
 
 
 def rbf_identify(s: dict, x: tuple, yout, p: dict, ops):
-    """One RBF identification step: (25)-(29). Returns (w, b, c, dydu normalised)."""
+    """One RBF identification step: (25)-(29).
+
+    Returns (w, b, c, their changes, dydu normalised)."""
     m = len(s["w"])
     eta_rbf, alpha = p["eta_rbf"], p["alpha"]
-    d2, h, b2 = [], [], []
-    dx = [tuple(x[i] - s["c"][j][i] for i in range(len(x))) for j in range(m)]
-    for j in range(m):
-        dist = dx[j][0] * dx[j][0]
+    h, wh_b2, wh_d2_b3 = [], [], []
+    for j in range(m):                      # node by node: few values live at a time in C
+        wj, bj, cj = s["w"][j], s["b"][j], s["c"][j]
+        dx = tuple(x[i] - cj[i] for i in range(len(x)))
+        dist = dx[0] * dx[0]
         for i in range(1, len(x)):
-            dist = dist + dx[j][i] * dx[j][i]                            # ||X - C_j||^2
-        bj2 = s["b"][j] * s["b"][j]
-        d2.append(dist)
-        b2.append(bj2)
-        h.append(ops.exp_nonpositive(-(dist / (ops.const(2.0) * bj2))))  # (25)
+            dist = dist + dx[i] * dx[i]                                  # ||X - C_j||^2
+        bj2 = bj * bj
+        h.append(ops.exp_neg(dist / (ops.const(2.0) * bj2)))             # (25)
+        # the factors of (28) that do not depend on the error: w_j h_j / b_j^2 and
+        # w_j h_j ||X - C_j||^2 / b_j^3, so only three values per node wait for it
+        wh_b2.append(wj * h[j] / bj2)
+        wh_d2_b3.append(wh_b2[j] * dist / bj)
     ym = s["w"][0] * h[0]
     for j in range(1, m):
         ym = ym + s["w"][j] * h[j]                                       # (26)
     err = yout - ym
-    w_new, b_new, c_new = [], [], []
-    for j in range(m):
+    step_err = eta_rbf * err                # eta (y - ym), common to (27) and (28)
+    w_new, b_new, c_new, dw, db, dc = [], [], [], [], [], []
+    dydu = None
+    for j in range(m):                      # node by node: few values live at a time in C
         wj, bj, cj = s["w"][j], s["b"][j], s["c"][j]
-        w_new.append(wj + eta_rbf * err * h[j] + alpha * (wj - s["w_prev"][j]))        # (27)
-        g = err * wj * h[j] / b2[j]
-        db = g * d2[j] / bj                                                             # (28)
-        b_next = bj + eta_rbf * db + alpha * (bj - s["b_prev"][j])
-        b_new.append(ops.fmax(b_next, p["rbf_base_width_min"]))
-        row = []
-        for i in range(len(x)):
-            dc = g * dx[j][i]                                                           # (28) with h_j
-            row.append(cj[i] + eta_rbf * dc + alpha * (cj[i] - s["c_prev"][j][i]))
-        c_new.append(tuple(row))
-    dydu = w_new[0] * h[0] * (c_new[0][0] - x[0]) / (b_new[0] * b_new[0])
-    for j in range(1, m):
-        dydu = dydu + w_new[j] * h[j] * (c_new[j][0] - x[0]) / (b_new[j] * b_new[j])   # (29)
-    return tuple(w_new), tuple(b_new), tuple(c_new), dydu
+        dw.append(step_err * h[j] + alpha * s["w_change"][j])                           # (27)
+        w_new.append(wj + dw[j])
+        b_new.append(ops.fmax(bj + (step_err * wh_d2_b3[j] + alpha * s["b_change"][j]),  # (28)
+                              p["rbf_base_width_min"]))
+        db.append(b_new[j] - bj)
+        # (28) with h_j: Delta c_ji = g (x_i - c_ji) = -g (c_ji - x_i) with
+        # g = eta (y - ym) w_j h_j / b_j^2; c_ji - x_i is formed again here, not kept from (25)
+        g = step_err * wh_b2[j]
+        dc.append(tuple(alpha * s["c_change"][j][i] - g * (cj[i] - x[i]) for i in range(len(x))))
+        c_new.append(tuple(cj[i] + dc[j][i] for i in range(len(x))))
+        term = w_new[j] * h[j] * (c_new[j][0] - x[0]) / (b_new[j] * b_new[j])
+        dydu = term if dydu is None else dydu + term                                    # (29)
+    return tuple(w_new), tuple(b_new), tuple(c_new), (tuple(dw), tuple(db), tuple(dc)), dydu
 
 
 def step(state: dict, inputs: dict, p: dict, ops) -> tuple[dict, dict]:
@@ -187,10 +200,10 @@ def step(state: dict, inputs: dict, p: dict, ops) -> tuple[dict, dict]:
 
     y = u_in["omega_meas"]
     e = u_in["omega_ref"] - y                                            # e(k)
-    # RBF identification of the bench (25)-(29)
-    x = (s["u_prev"] / p["rbf_torque_scale"], s["y_prev"] / p["rbf_speed_scale"],
-         s["y_prev2"] / p["rbf_speed_scale"])
-    w, b, c, dydu_n = rbf_identify(s, x, y / p["rbf_speed_scale"], p, ops)
+    # RBF identification of the bench (25)-(29): input X = [u(k-1), y(k-1), y(k-2)] and
+    # target y(k), normalised; X is kept normalised in the state
+    x, y_n = s["rbf_x"], y / p["rbf_speed_scale"]
+    w, b, c, (dw, db, dc), dydu_n = rbf_identify(s, x, y_n, p, ops)
     dydu = dydu_n * (p["rbf_speed_scale"] / p["rbf_torque_scale"])
     # single-neuron tuning (24), locked beyond lock_error
     xi_next = s["xi"] + p["ts"] * e                                      # (23) xc_i(k)
@@ -217,8 +230,8 @@ def step(state: dict, inputs: dict, p: dict, ops) -> tuple[dict, dict]:
     ), ops)
 
     new_state = ops.where_tree(run, {
-        "kp": kp, "ki": ki, "xi": xi, "u_prev": u, "y_prev": y, "y_prev2": s["y_prev"],
-        "w": w, "w_prev": s["w"], "b": b, "b_prev": s["b"], "c": c, "c_prev": s["c"],
+        "kp": kp, "ki": ki, "xi": xi, "rbf_x": (u / p["rbf_torque_scale"], y_n, x[1]),
+        "w": w, "w_change": dw, "b": b, "b_change": db, "c": c, "c_change": dc,
     }, s)
     outputs = {
         "torque_cmd": ops.where(run, u, ops.const(0.0)),

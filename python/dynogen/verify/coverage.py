@@ -55,8 +55,7 @@ _FUNC = re.compile(r"^void (?P<name>\w+)\(")
 
 #: (pattern in the origin chain, category); the first match wins
 CATEGORIES = (
-    (r"elementary\.exp line \d+: return ops\.where\(x < ", "exp underflow to 0 (25)"),
-    (r"elementary\.exp", "exp argument range clamp (25)"),
+    (r"elementary\.exp", "exp argument clamp (25)"),
     (r"guard_inputs", "fault path: input range check / sanitising"),
     (r"rbf_identify", "RBF base-width floor (28)"),
     (r"locked = ", "tuning lock |e| > lock_error"),
@@ -192,7 +191,7 @@ def parameter_variants(params: dict) -> list[tuple[str, str, dict]]:
     same code runs with every set; each run is compared with the reference too.
     - with Table III's Ki_max = +inf the upper Ki clamp can only be taken by an
       infinite Ki, and the RBF base widths (26.4, 52.9 for two nodes) are too wide for
-      the exp() of (25) to underflow or for (28) to drive them to the floor within the
+      the exponent of (25) to reach its clamp or for (28) to drive them to the floor within the
       input ranges; the variants set a finite Ki_max, raise the width floor, and
       start the network with all widths at the floor;
     - the tuning uses max(dy/du, 0), so Kp never decreases and the lower Kp clamp is

@@ -21,9 +21,10 @@ an unconstrained value, so the analysis can only fail to prove, never prove wron
 (and the coverage run cross-checks it: a decision proved constant but observed both
 ways is an error).
 
-On the current generator this proves exactly the upper argument clamp of each exp()
-in the RBF hidden layer (25) constant: the argument is -(||X - C_j||^2 / (2 b_j^2)),
-never above +0, so `x < x_max` is always true (NaN is sent to the lower clamp first).
+On the current generator it proves no decision constant (the Gaussians of (25) use
+exp_neg, which has only the clamp its argument can reach), and the coverage gate accepts
+no dead select; the analysis stays as the guard against a generator change that adds
+one.
 """
 from __future__ import annotations
 
@@ -260,7 +261,6 @@ def analyse(text: str, precision: str) -> tuple[dict[str, Iv], dict[str, frozens
             continue
         sel = re.match(r"^(\w+) \? (\S+) : (\S+)$", expr)
         bin_ = re.match(r"^(\S+) ([-+*/]) (\S+)$", expr)
-        fn = re.match(r"^dynogen_(floor|pow2i)(?:_inline)?_f(?:32|64)\((\S+)\)$", expr)
         if sel:
             c = cond(sel.group(1))
             a, b = branch(sel.group(1), sel.group(2), True), branch(sel.group(1), sel.group(3), False)
@@ -270,14 +270,6 @@ def analyse(text: str, precision: str) -> tuple[dict[str, Iv], dict[str, frozens
             reals[name] = binary(op, operand(x), operand(y), dt, square=(op == "*" and x == y))
         elif expr.startswith("-") and _IDENT.match(expr[1:]):
             reals[name] = negate(operand(expr[1:]), dt)
-        elif fn:
-            a = operand(fn.group(2))
-            lim = 2.0 ** 31
-            if fn.group(1) == "floor" and not a.nan and not a.empty and -lim < a.lo and a.hi < lim:
-                lo, hi = np.floor(a.lo), np.floor(a.hi)
-                reals[name] = Iv(dt(lo) + dt(0.0), dt(hi) + dt(0.0), False)   # floor(-0) = +0
-            else:
-                reals[name] = top(dt)
         else:
             reals[name] = operand(expr) if _NUM.match(expr) else top(dt)
     return reals, bools
