@@ -249,6 +249,24 @@ def _remove_empty(folder: Path) -> None:
         pass
 
 
+def remove_other_precisions(out_dir: str | os.PathLike, precisions) -> list[Path]:
+    """Remove the generated files of the precisions not in `precisions` from `out_dir`
+    (left by an earlier run; manifest.json no longer lists them). Returns what was removed."""
+    removed = []
+    for precision in PRECISION_CHOICES["all"]:
+        if precision in precisions:
+            continue
+        for name in file_names(precision):
+            path = Path(out_dir) / name
+            if path.is_file():
+                try:
+                    path.unlink()
+                except OSError as exc:
+                    raise OutputError(f"cannot remove the stale {path}: {exc.strerror or exc}") from exc
+                removed.append(path)
+    return removed
+
+
 def write_files(files: dict[str, str], out_dir: str | os.PathLike) -> list[Path]:
     """Write all files into `out_dir`, or none of them.
 

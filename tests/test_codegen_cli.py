@@ -83,6 +83,18 @@ def test_overwrites_previous_output(tmp_path):
     assert _names(out) == F64 | F32 | {"manifest.json"}
 
 
+def test_one_precision_removes_the_other_precisions_stale_files(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert cli.main(["codegen", "--out", str(out)]) == 0
+    (out / "notes.txt").write_text("kept")
+    capsys.readouterr()
+    assert cli.main(["codegen", "--precision", "f64", "--out", str(out)]) == 0
+    assert _names(out) == F64 | {"manifest.json", "notes.txt"}
+    assert set(json.loads((out / "manifest.json").read_text())["files"]) == F64
+    printed = capsys.readouterr().out
+    assert all(f"removed {out / name}" in printed for name in F32)
+
+
 def test_unknown_precision_is_a_usage_error(tmp_path):
     with pytest.raises(SystemExit) as exc:
         cli.main(["codegen", "--precision", "f16", "--out", str(tmp_path / "o")])

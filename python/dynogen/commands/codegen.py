@@ -14,7 +14,9 @@ parameters taken from the bench configuration, plus manifest.json (generator
 version, hashes of the model source and configuration, operation counts and the
 sha256 of every file). The same inputs give byte-identical files. The files are
 written to a temporary folder inside DIR and moved into place only when all are
-complete; on any error nothing is written.
+complete; on any error nothing is written. Generated files of a precision not asked
+for this time (left by an earlier run) are removed afterwards, so DIR holds exactly
+what manifest.json lists.
 
 exit status: 0 success, 1 output folder not writable or code generation failed,
 2 bad configuration or usage."""
@@ -30,7 +32,7 @@ def register(subparsers) -> None:
                              "or all (both; default)")
     parser.add_argument("--out", metavar="DIR", required=True,
                         help="output folder (created if missing; existing files of the "
-                             "same names are replaced)")
+                             "same names are replaced, those of the other precision removed)")
     parser.set_defaults(run=run)
 
 
@@ -39,8 +41,9 @@ def run(args) -> int:
     from dynogen.config import load_config
 
     cfg = load_config(args.config)          # ConfigError -> exit 2 (cli.main)
+    precisions = generate.PRECISION_CHOICES[args.precision]
     try:
-        result = generate.generate(cfg, generate.PRECISION_CHOICES[args.precision])
+        result = generate.generate(cfg, precisions)
         written = generate.write_files(result.files, args.out)
     except generate.OutputError as exc:
         print(f"dynogen codegen: {exc}; nothing written", file=sys.stderr)
@@ -48,8 +51,15 @@ def run(args) -> int:
     except emit.CodegenError as exc:
         print(f"dynogen codegen: code generation failed: {exc}; nothing written", file=sys.stderr)
         return 1
+    try:
+        removed = generate.remove_other_precisions(args.out, precisions)
+    except generate.OutputError as exc:
+        print(f"dynogen codegen: {exc}", file=sys.stderr)
+        return 1
     for path in written:
         print(path)
+    for path in removed:
+        print(f"removed {path} (stale: not of this generation)")
     funcs = result.manifest["functions"]
     summary = ", ".join(f"{name}: {info['operations']} operations" for name, info in funcs.items()
                         if "_step_" in name)
