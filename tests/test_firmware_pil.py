@@ -124,7 +124,7 @@ def test_production_image_runs_the_control_loop(tmp_path):
     steps = np.fromfile(tmp_path / "c.bin", dtype="<u4")
     assert steps.size > 100                           # the tick ran the step over and over
     # the stub's inputs are zero (enable = 0): every step takes the disabled path,
-    # which holds the state and writes the outputs only (about 80 instructions)
+    # which holds the state and writes the outputs only (about 60 instructions)
     assert steps.min() > 50
 
 
