@@ -73,23 +73,26 @@ def test_default_parameters_and_init_reset(ours, precision):
 def test_values_functions_give_the_reference_element_order(ours, precision):
     """dynogen_ctrl_{state,params,out}_values_*: every real element, in the order of the
     reference model's flatten (what the PIL records and any logger rely on)."""
-    ctl, ffi, sfx = ours[precision], ours[precision].ffi, "_" + precision
+    ctl, sfx = ours[precision], "_" + precision
+    real = "float" if precision == "f32" else "double"
+
+    def values(kind, struct, n):
+        got = ctl.ffi.new(f"{real}[{n}]")
+        getattr(ctl.lib, f"dynogen_ctrl_{kind}_values{sfx}")(struct, got)
+        return [R.bits(v, precision) for v in got]
+
+    def bits(flat):
+        return [R.bits(v, precision) for v in flat]
+
     state = R.test_vectors(PARAMS, M, N, 30, precision=precision)[-1][0]
     ctl.set_state(state)
-    inst = ctl._inst
-    n_state, n_par = len(state), len(_params_flat(precision))
-    got = ffi.new(f"{'float' if precision == 'f32' else 'double'}[{n_state}]")
-    getattr(ctl.lib, f"dynogen_ctrl_state_values{sfx}")(ffi.addressof(inst.state), got)
-    assert [R.bits(v, precision) for v in got] == [R.bits(v, precision) for v in state]
-    got = ffi.new(f"{'float' if precision == 'f32' else 'double'}[{n_par}]")
-    getattr(ctl.lib, f"dynogen_ctrl_params_values{sfx}")(ffi.addressof(inst.params), got)
-    assert [R.bits(v, precision) for v in got] == [R.bits(v, precision) for v in _params_flat(precision)]
-    outs = ctl.step(state, [10.0, 0.0, 9.0, 100.0, 1.0])[n_state:]
-    real_outputs = [s.name for s in snpi_rbf.OUTPUTS if s.ctype != "uint32"]
-    assert len(real_outputs) == 6 and snpi_rbf.OUTPUTS[-1].name == "status"
-    got = ffi.new(f"{'float' if precision == 'f32' else 'double'}[6]")
-    getattr(ctl.lib, f"dynogen_ctrl_out_values{sfx}")(ctl._out, got)
-    assert [R.bits(v, precision) for v in got] == [R.bits(v, precision) for v in outs[:6]]
+    assert values("state", ctl.ffi.addressof(ctl._inst.state), len(state)) == bits(state)
+    params = _params_flat(precision)
+    assert values("params", ctl.ffi.addressof(ctl._inst.params), len(params)) == bits(params)
+    outs = ctl.step(state, [10.0, 0.0, 9.0, 100.0, 1.0])[len(state):]
+    n_real = sum(1 for s in snpi_rbf.OUTPUTS if s.ctype != "uint32")
+    assert n_real == 6 and snpi_rbf.OUTPUTS[-1].name == "status"
+    assert values("out", ctl._out, n_real) == bits(outs[:n_real])
 
 
 @pytest.mark.parametrize("precision", ["f64", "f32"])
