@@ -64,6 +64,7 @@ typedef struct
 } sh_exit_block_t;
 
 static uint32_t sh_strlen(const char *text);
+static uint32_t sh_transferred(uint32_t len, uint32_t not_done);
 
 static uint32_t sh_strlen(const char *text)
 {
@@ -73,6 +74,21 @@ static uint32_t sh_strlen(const char *text)
         n++;
     }
     return n;
+}
+
+/* bytes transferred by SYS_READ / SYS_WRITE, which return the count NOT transferred */
+static uint32_t sh_transferred(uint32_t len, uint32_t not_done)
+{
+    uint32_t result;
+    if (not_done > len)
+    {
+        result = 0u;
+    }
+    else
+    {
+        result = len - not_done;
+    }
+    return result;
 }
 
 int32_t sh_open(const char *name, uint32_t mode)
@@ -94,41 +110,19 @@ int32_t sh_close(int32_t handle)
 uint32_t sh_read(int32_t handle, void *buf, uint32_t len)
 {
     sh_read_block_t block;
-    uint32_t not_read;
-    uint32_t result;
     block.handle = handle;
     block.buf = buf;
     block.length = len;
-    not_read = fw_cpu_semihost(SYS_READ, &block);
-    if (not_read > len)
-    {
-        result = 0u;
-    }
-    else
-    {
-        result = len - not_read;
-    }
-    return result;
+    return sh_transferred(len, fw_cpu_semihost(SYS_READ, &block));
 }
 
 uint32_t sh_write(int32_t handle, const void *buf, uint32_t len)
 {
     sh_write_block_t block;
-    uint32_t not_written;
-    uint32_t result;
     block.handle = handle;
     block.buf = buf;
     block.length = len;
-    not_written = fw_cpu_semihost(SYS_WRITE, &block);
-    if (not_written > len)
-    {
-        result = 0u;
-    }
-    else
-    {
-        result = len - not_written;
-    }
-    return result;
+    return sh_transferred(len, fw_cpu_semihost(SYS_WRITE, &block));
 }
 
 int32_t sh_seek(int32_t handle, uint32_t pos)
