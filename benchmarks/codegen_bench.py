@@ -22,7 +22,7 @@ from pathlib import Path
 from dynogen.codegen import compilers, emit, generate, trace
 from dynogen.config import load_config
 from dynogen.controller import snpi_rbf
-from dynogen.controller.signals import flatten
+from dynogen.signals import flatten
 from dynogen.ops import float_ops
 
 MAIN = r"""

@@ -12,7 +12,8 @@ import argparse
 import time
 
 from dynogen.config import load_config
-from dynogen.controller import CONTROLLERS, ControllerRunner
+from dynogen import registry
+from dynogen.controller import ControllerRunner
 from dynogen.scenarios.definitions import SCENARIOS, build_scenario
 from dynogen.scenarios.simulate import simulate
 
@@ -25,7 +26,7 @@ def main() -> None:
     print(f"{'scenario':<12} {'controller':<10} {'sim s':>6} {'wall s':>7} {'sim s / wall s':>15}")
     for name in SCENARIOS:
         scenario = build_scenario(name, cfg)
-        for ctrl in CONTROLLERS:
+        for ctrl in [m.name for m in registry.speed_controllers()]:
             start = time.perf_counter()
             simulate(scenario, cfg, lambda side: ControllerRunner(ctrl, cfg), duration=args.seconds)
             wall = time.perf_counter() - start

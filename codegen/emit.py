@@ -39,9 +39,9 @@ from dataclasses import dataclass, field
 import casadi
 import numpy as np
 
-from dynogen.controller import signals as sigmod
+from dynogen import signals as sigmod
 
-from .trace import _TRACED_FILES, Origin, TracedFunction
+from .trace import SOURCE_FILES, Origin, TracedFunction
 
 
 class CodegenError(RuntimeError):
@@ -626,7 +626,6 @@ def pressure_schedule(nodes: list[Node], ops, stores, live_out: set[int],
 # comments from the model source
 # --------------------------------------------------------------------------------------
 _EQ = re.compile(r"\((\d{1,2})\)(?:\s*-\s*\((\d{1,2})\))?")
-_FILE_OF = {module: path for path, module in _TRACED_FILES.items()}
 
 
 def c_comment_text(text: str) -> str:
@@ -639,7 +638,7 @@ def c_comment_text(text: str) -> str:
 
 
 def _source_line(module: str, line: int) -> str:
-    return linecache.getline(_FILE_OF[module], line).rstrip("\n")
+    return linecache.getline(SOURCE_FILES[module], line).rstrip("\n")
 
 
 def _section_comment(module: str, line: int) -> str:

@@ -1,8 +1,10 @@
-"""Generate the controller's C files (per precision) and manifest.json from a configuration.
+"""Generate the C files of models (per precision) and manifest.json from a configuration.
 
-`generate(cfg, precisions)` is pure: it returns the file names and their exact text.
-`write_files(files, out_dir)` puts them in place only once all of them are written.
-Same inputs give byte-identical files (no dates, no machine paths, fixed orders).
+`generate(cfg, models, precisions)` is pure: it returns the file names and their exact
+text. `write_files(files, out_dir)` puts them in place only once all of them are
+written. Same inputs give byte-identical files (no dates, no machine paths, fixed
+orders). Every model of the registry goes through the same code: the model's
+description (`dynogen.model.Model`) is all this module knows of it.
 """
 from __future__ import annotations
 
@@ -15,39 +17,38 @@ import time
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+from typing import Iterable, Sequence
 
 import casadi
 import jinja2
 import numpy as np
 
 import dynogen
-from dynogen import elementary, ops as ops_module
-from dynogen.controller import adhesion_limit, input_guard, signals as sigmod, snpi_rbf
+from dynogen import elementary, ops as ops_module, signals as sigmod
+from dynogen.model import Model, module_relative_name
 
 from . import emit, trace
 
-PREFIX = "dynogen_ctrl"
 PRECISION_DOC = {"f64": "IEEE binary64 (float64_t)", "f32": "IEEE binary32 (float32_t)"}
 PRECISION_CHOICES = {"f64": ("f64",), "f32": ("f32",), "all": ("f64", "f32")}
 
-# the model modules whose source the generated code depends on (fixed order)
-MODEL_MODULES = (
-    ("dynogen/ops.py", ops_module),
-    ("dynogen/elementary.py", elementary),
-    ("dynogen/controller/signals.py", sigmod),
-    ("dynogen/controller/input_guard.py", input_guard),
-    ("dynogen/controller/adhesion_limit.py", adhesion_limit),
-    ("dynogen/controller/snpi_rbf.py", snpi_rbf),
-)
+#: modules every generated model depends on, before the model's own traced modules
+COMMON_MODULES = (ops_module, sigmod)
 
 
 class OutputError(RuntimeError):
     """The output folder cannot be written."""
 
 
-def file_names(precision: str) -> tuple[str, str, str]:
+def file_names(model: Model, precision: str) -> tuple[str, str, str]:
     sfx = "_" + precision
-    return (f"{PREFIX}{sfx}.h", f"{PREFIX}{sfx}.c", f"{PREFIX}_params{sfx}.c")
+    prefix = model.c_prefix
+    return (f"{prefix}{sfx}.h", f"{prefix}{sfx}.c", f"{prefix}_params{sfx}.c")
+
+
+def precisions_of(model: Model, precisions: Iterable[str]) -> tuple[str, ...]:
+    """The asked precisions the model is generated in."""
+    return tuple(p for p in precisions if p in model.precisions)
 
 
 # --------------------------------------------------------------------------------------
@@ -57,27 +58,37 @@ def sha256_bytes(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
-def model_sources() -> dict[str, str]:
-    """sha256 of each model source file, by its package-relative name."""
-    return {name: sha256_bytes(Path(mod.__file__).read_bytes()) for name, mod in MODEL_MODULES}
+def _source_modules(model: Model):
+    seen, out = set(), []
+    for mod in COMMON_MODULES + tuple(model.traced_modules):
+        if mod.__name__ not in seen:
+            seen.add(mod.__name__)
+            out.append((module_relative_name(mod), mod))
+    return out
 
 
-def model_source_sha256() -> str:
+def model_sources(model: Model) -> dict[str, str]:
+    """sha256 of each source file of the model, by its package-relative name."""
+    return {name: sha256_bytes(Path(mod.__file__).read_bytes())
+            for name, mod in _source_modules(model)}
+
+
+def model_source_sha256(model: Model) -> str:
     h = hashlib.sha256()
-    for name, mod in MODEL_MODULES:
+    for name, mod in _source_modules(model):
         data = Path(mod.__file__).read_bytes()
         h.update(name.encode() + b"\0" + str(len(data)).encode() + b"\0" + data)
     return h.hexdigest()
 
 
 def _canonical(value):
-    if isinstance(value, tuple):
+    if isinstance(value, (tuple, list)):
         return [_canonical(v) for v in value]
     return float(value).hex()
 
 
 def params_sha256(params: dict) -> str:
-    """sha256 of the controller parameter values (exact, as float.hex)."""
+    """sha256 of the parameter values (exact, as float.hex)."""
     text = json.dumps({k: _canonical(v) for k, v in sorted(params.items())}, sort_keys=True,
                       separators=(",", ":"))
     return sha256_bytes(text.encode())
@@ -113,14 +124,15 @@ def _fields(signals, precision):
     return [{"decl": d.ljust(width), "doc": _doc(s)} for d, s in zip(decls, signals)]
 
 
-def _flat_view(kind: str, count_name: str, what: str, signals, precision: str) -> dict:
+def _flat_view(model: Model, kind: str, count_name: str, what: str, signals,
+               precision: str) -> dict:
     """A `<prefix>_<kind>_values` function: the real elements of a struct as one array,
     in declaration order, arrays row-major (the order of signals.flatten)."""
     reals = [s for s in signals if s.ctype != "uint32"]
     elements = list(sigmod.element_names(reals))
     return {"kind": kind, "what": what, "count": len(elements),
-            "macro": f"{PREFIX.upper()}_N_{count_name}_{precision.upper()}",
-            "struct": f"{PREFIX}_{kind}_{precision}_t", "elements": elements}
+            "macro": f"{model.macro_prefix}_N_{count_name}_{precision.upper()}",
+            "struct": f"{model.c_prefix}_{kind}_{precision}_t", "elements": elements}
 
 
 def _docstring_lines(text: str, start: str | None = None) -> list[str]:
@@ -131,6 +143,17 @@ def _docstring_lines(text: str, start: str | None = None) -> list[str]:
                 lines = lines[i:]
                 break
     return [emit.c_comment_text(line) for line in lines]
+
+
+def _first_line(fn) -> str:
+    doc = (getattr(fn, "__doc__", None) or "").strip()
+    return emit.c_comment_text(doc.splitlines()[0]) if doc else ""
+
+
+def _function_name(fn) -> str:
+    """'snpi_rbf.step' of a model function, for comments."""
+    module = getattr(fn, "__module__", "") or ""
+    return f"{module.rsplit('.', 1)[-1]}.{getattr(fn, '__name__', 'step')}"
 
 
 def _param_init(sig: sigmod.Signal, value, precision: str) -> tuple[list[str], bool]:
@@ -153,66 +176,86 @@ def _param_init(sig: sigmod.Signal, value, precision: str) -> tuple[list[str], b
     return [f".{sig.name} = {{"] + rows + ["},"], uses_inf
 
 
+def _uses_module(emitted: Sequence[trace.TracedFunction], short: str) -> bool:
+    return any(frame[0] == short for tf in emitted for origin in tf.origins.values()
+               for frame in origin.stack)
+
+
 @dataclass
 class Generated:
     files: dict[str, str]          # name -> text, in writing order (manifest last)
     manifest: dict
     seconds: float                 # wall time of tracing and emission
+    model_seconds: dict[str, float]  # the same per model
 
 
-def generate(cfg, precisions=("f64", "f32")) -> Generated:
-    """All files for the configuration and precisions, as text."""
+def _generate_model(env, cfg, model: Model, precisions, files: dict) -> tuple[dict, float]:
+    """Write the files of one model into `files`; return its manifest entry and the
+    seconds its tracing and emission took."""
     t0 = time.perf_counter()
-    env = _env()
-    params = snpi_rbf.params_from_config(cfg)
+    params = model.params_from_config(cfg)
+    step_name, init_name = _function_name(model.step), _function_name(model.initial_state)
     common = {
         "version": dynogen.__version__,
-        "model_sha256": model_source_sha256(),
+        "model_name": model.name,
+        "title": emit.c_comment_text(model.title or (model.doc[:1].upper() + model.doc[1:])),
+        "model_sha256": model_source_sha256(model),
         "params_sha256": params_sha256(params),
-        "status_bits": [{"macro": f"DYNOGEN_STATUS_{name}", "value": value,
-                         "doc": emit.c_comment_text(doc)}
-                        for name, value, doc in input_guard.STATUS_BITS],
-        "algorithm": _docstring_lines(snpi_rbf.__doc__ or "", "One control sample"),
-        "exp_doc": _docstring_lines(elementary.__doc__ or "", "Method"),
-        "prefix": PREFIX,
+        "status_output": model.status_output,
+        "status_bits": [{"macro": model.status_macro(bit), "value": bit.value,
+                         "doc": emit.c_comment_text(bit.doc)} for bit in model.status_bits],
+        "algorithm": _docstring_lines(model.algorithm),
+        "step_source": step_name, "init_source": init_name,
+        "params_source": _function_name(model.params_from_config),
+        "step_file": step_name.split(".")[0] + ".py",
+        "init_doc": _first_line(model.initial_state),
+        "prefix": model.c_prefix,
+        "macro_prefix": model.macro_prefix,
     }
-    files: dict[str, str] = {}
+    int_names = {model.status_output: {bit.value: model.status_macro(bit)
+                                       for bit in model.status_bits}} if model.status_bits else {}
     functions: dict[str, dict] = {}
+    names: list[str] = []
     for precision in precisions:
-        tc = trace.trace_controller(cfg, precision)
-        int_names = {"status": {value: f"DYNOGEN_STATUS_{name}"
-                                for name, value, _doc in input_guard.STATUS_BITS}}
-        step = emit.emit_function(tc.step, precision, integer_names=int_names)
-        reset = emit.emit_function(tc.reset, precision)
+        tm = trace.trace_model(model, cfg, precision)
+        step = emit.emit_function(tm.step, precision, integer_names=int_names)
+        reset = emit.emit_function(tm.reset, precision)
         kinds = [k for k in emit.HELPER_ORDER if k in step.local_helpers + reset.local_helpers]
         if step.uses_infinity or reset.uses_infinity:
-            raise emit.CodegenError("an infinite constant in the step or reset code")
+            raise emit.CodegenError(f"{model.name}: an infinite constant in the step or reset code")
         inits, uses_inf = [], False
-        for sig in tc.params:
+        for sig in tm.params:
             lines, inf = _param_init(sig, params[sig.name], precision)
             uses_inf = uses_inf or inf
             inits.append({"doc": _doc(sig), "lines": lines})
+        uses_exp = _uses_module((tm.step, tm.reset), "elementary")
         ctx = dict(common, precision=precision, sfx="_" + precision,
                    precision_doc=PRECISION_DOC[precision],
-                   guard=f"{PREFIX.upper()}_{precision.upper()}_H",
-                   params_fields=_fields(tc.params, precision),
-                   state_fields=_fields(tc.state, precision),
-                   in_fields=_fields(tc.inputs, precision),
-                   out_fields=_fields(tc.outputs, precision),
+                   guard=f"{model.macro_prefix}_{precision.upper()}_H",
+                   params_fields=_fields(tm.params, precision),
+                   state_fields=_fields(tm.state, precision),
+                   in_fields=_fields(tm.inputs, precision),
+                   out_fields=_fields(tm.outputs, precision),
                    real_type=emit.CTYPE[precision],
-                   flat_views=[_flat_view("state", "STATE", "the state", tc.state, precision),
-                               _flat_view("params", "PARAMS", "the parameters", tc.params,
+                   flat_views=[_flat_view(model, "state", "STATE", "the state", tm.state, precision),
+                               _flat_view(model, "params", "PARAMS", "the parameters", tm.params,
                                           precision),
-                               _flat_view("out", "OUT_REALS", "the outputs but status",
-                                          tc.outputs, precision)],
+                               _flat_view(model, "out", "OUT_REALS",
+                                          "the outputs but " + ", ".join(
+                                              s.name for s in tm.outputs if s.ctype == "uint32")
+                                          if any(s.ctype == "uint32" for s in tm.outputs)
+                                          else "the outputs", tm.outputs, precision)],
+                   exp_doc=_docstring_lines(elementary.__doc__ or "", "Method") if uses_exp else [],
                    reset_body=reset.lines, step_body=step.lines,
                    local_helpers=[emit.helper_definition(k, precision) for k in kinds],
                    params_init=inits, uses_infinity=uses_inf)
-        h_name, c_name, p_name = file_names(precision)
+        h_name, c_name, p_name = file_names(model, precision)
         files[h_name] = env.get_template("header.h.j2").render(ctx)
         files[c_name] = env.get_template("source.c.j2").render(ctx)
         files[p_name] = env.get_template("params.c.j2").render(ctx)
-        for fname, em in ((f"{PREFIX}_step_{precision}", step), (f"{PREFIX}_reset_{precision}", reset)):
+        names += [h_name, c_name, p_name]
+        for fname, em in ((f"{model.c_prefix}_step_{precision}", step),
+                          (f"{model.c_prefix}_reset_{precision}", reset)):
             functions[fname] = {
                 "operations": em.n_operations,
                 "operation_counts": em.op_counts,
@@ -222,21 +265,44 @@ def generate(cfg, precisions=("f64", "f32")) -> Generated:
                 "casadi_operations": em.casadi_operations,
                 "c_body_lines": len(em.lines),
             }
+    return {
+        "c_prefix": model.c_prefix,
+        "role": model.role,
+        "doc": model.doc,
+        "precisions": list(precisions),
+        "model_source_sha256": common["model_sha256"],
+        "model_sources": model_sources(model),
+        "parameters_sha256": common["params_sha256"],
+        "functions": functions,
+        "files": names,
+    }, time.perf_counter() - t0
+
+
+def generate(cfg, models: Sequence[Model], precisions=("f64", "f32")) -> Generated:
+    """All files of the models for the configuration and precisions, as text.
+
+    A model is generated in the asked precisions it declares (`Model.precisions`).
+    """
+    t0 = time.perf_counter()
+    env = _env()
+    files: dict[str, str] = {}
+    entries: dict[str, dict] = {}
+    seconds: dict[str, float] = {}
+    for model in models:
+        entries[model.name], seconds[model.name] = _generate_model(
+            env, cfg, model, precisions_of(model, precisions), files)
     manifest = {
         "generator": "dynogen codegen",
         "version": dynogen.__version__,
         "casadi_version": casadi.__version__,
-        "model_source_sha256": common["model_sha256"],
-        "model_sources": model_sources(),
         "config_sha256": sha256_bytes(cfg.source_text.encode("utf-8")),
-        "parameters_sha256": common["params_sha256"],
         "precisions": list(precisions),
-        "functions": functions,
+        "models": entries,
         "files": {name: sha256_bytes(text.encode("utf-8")) for name, text in files.items()},
         "lines": {name: text.count("\n") for name, text in files.items()},
     }
     files["manifest.json"] = json.dumps(manifest, indent=2, sort_keys=True) + "\n"
-    return Generated(files, manifest, time.perf_counter() - t0)
+    return Generated(files, manifest, time.perf_counter() - t0, seconds)
 
 
 # --------------------------------------------------------------------------------------
@@ -249,16 +315,19 @@ def _remove_empty(folder: Path) -> None:
         pass
 
 
-def remove_other_precisions(out_dir: str | os.PathLike, precisions) -> list[Path]:
-    """Remove the generated files of the precisions not in `precisions` from `out_dir`
-    (left by an earlier run; manifest.json no longer lists them). Returns what was removed."""
+def remove_stale(out_dir: str | os.PathLike, generated: Iterable[str],
+                 models: Sequence[Model]) -> list[Path]:
+    """Remove from `out_dir` the generated files of `models` (any precision) that are not
+    in `generated` (left by an earlier run; manifest.json no longer lists them), so the
+    folder holds exactly what the manifest lists. Returns what was removed."""
+    keep = set(generated)
     removed = []
-    for precision in PRECISION_CHOICES["all"]:
-        if precision in precisions:
-            continue
-        for name in file_names(precision):
-            path = Path(out_dir) / name
-            if path.is_file():
+    for model in models:
+        for precision in PRECISION_CHOICES["all"]:
+            for name in file_names(model, precision):
+                path = Path(out_dir) / name
+                if name in keep or not path.is_file():
+                    continue
                 try:
                     path.unlink()
                 except OSError as exc:

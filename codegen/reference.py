@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dynogen.controller import snpi_rbf
-from dynogen.controller.signals import flatten, unflatten
+from dynogen.signals import flatten, unflatten
 from dynogen.ops import FloatOps, Float32Ops, float_ops
 
 

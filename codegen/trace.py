@@ -1,6 +1,6 @@
-"""Trace the controller step with casadi.SX: one CasADi Function per precision.
+"""Trace a model's step with casadi.SX: one CasADi Function per model and precision.
 
-`SXOps` is the symbolic twin of `dynogen.ops.FloatOps`: the controller's `step` runs
+`SXOps` is the symbolic twin of `dynogen.ops.FloatOps`: a model's `step` runs
 unchanged on casadi.SX scalars and records the graph the C is generated from.
 
 CasADi simplifies expressions while it builds them. Some of these rewrites are exact
@@ -28,20 +28,32 @@ import casadi
 import numpy as np
 
 from dynogen import elementary
-from dynogen.controller import snpi_rbf
-from dynogen.controller.signals import Signal, flatten, unflatten
+from dynogen.model import Model
+from dynogen.signals import Signal, flatten, unflatten
 from dynogen.ops import FloatOps
 
 PRECISIONS = ("f64", "f32")
 
-# Model modules whose lines are recorded (file name -> dotted module name).
-_MODEL_DIR = Path(snpi_rbf.__file__).resolve().parent
-_TRACED_FILES = {
-    str((_MODEL_DIR / "snpi_rbf.py").resolve()): "snpi_rbf",
-    str((_MODEL_DIR / "adhesion_limit.py").resolve()): "adhesion_limit",
-    str((_MODEL_DIR / "input_guard.py").resolve()): "input_guard",
-    str(Path(elementary.__file__).resolve()): "elementary",
-}
+#: model source files whose lines are quoted in the generated comments: the short module
+#: name of the origin stacks (e.g. "snpi_rbf") -> file path; filled as models are traced
+SOURCE_FILES: dict[str, str] = {}
+
+
+def _short_name(module) -> str:
+    return module.__name__.rsplit(".", 1)[-1]
+
+
+def traced_files(model: Model) -> dict[str, str]:
+    """file path -> short module name of the model's traced modules (also recorded in
+    SOURCE_FILES, where two different files may not share a short name)."""
+    out = {}
+    for mod in model.traced_modules:
+        path, short = str(Path(mod.__file__).resolve()), _short_name(mod)
+        known = SOURCE_FILES.setdefault(short, path)
+        if known != path:
+            raise ValueError(f"two traced modules named {short!r}: {known} and {path}")
+        out[path] = short
+    return out
 
 
 class SXOps(FloatOps):
@@ -110,10 +122,9 @@ class TracedFunction:
 
 
 @dataclass
-class TracedController:
+class TracedModel:
+    model: Model
     precision: str
-    m: int
-    n: int
     inputs: tuple[Signal, ...]
     outputs: tuple[Signal, ...]
     state: tuple[Signal, ...]
@@ -125,7 +136,8 @@ class TracedController:
 class _OriginRecorder:
     """sys.settrace hook attributing newly reachable SX nodes to model source lines."""
 
-    def __init__(self) -> None:
+    def __init__(self, files: dict[str, str]) -> None:
+        self.files = files                 # file path -> short module name
         self.origins: dict[int, Origin] = {}
         self._keep: list[Any] = []         # keeps attributed nodes alive: hashes stay unique
         self._last_line: dict[int, int] = {}
@@ -135,7 +147,7 @@ class _OriginRecorder:
     def global_trace(self, frame, event, arg):
         if event != "call":
             return None
-        module = _TRACED_FILES.get(frame.f_code.co_filename)
+        module = self.files.get(frame.f_code.co_filename)
         if module is None:
             return None
         # the arguments were computed on the caller's current line
@@ -162,7 +174,7 @@ class _OriginRecorder:
         chain = []
         first = True
         while frame is not None:
-            module = _TRACED_FILES.get(frame.f_code.co_filename)
+            module = self.files.get(frame.f_code.co_filename)
             if module is not None:
                 line = innermost_line if (first and innermost_line is not None) else frame.f_lineno
                 chain.append((module, frame.f_code.co_name, line))
@@ -227,19 +239,18 @@ def _instruction_origins(fn: casadi.Function, recorder: _OriginRecorder) -> dict
     return out
 
 
-def trace_controller(cfg, precision: str) -> TracedController:
-    """Trace `snpi_rbf.step` and `snpi_rbf.initial_state` for the configuration's shapes.
+def trace_model(model: Model, cfg, precision: str) -> TracedModel:
+    """Trace `model.step` and `model.initial_state` for the configuration's shapes.
 
     The parameters are symbolic (inputs of the Function), so the graph depends on the
-    configuration only through the RBF sizes m (nodes) and n (inputs).
+    configuration only through the shapes of the signals (the SNPI-RBF's m nodes and n
+    inputs).
     """
     ops = SXOps(precision)
-    m, n = cfg.controller.rbf_nodes, cfg.controller.rbf_inputs
-    st_sig = snpi_rbf.state_signals(m, n)
-    par_sig = snpi_rbf.param_signals(m, n)
-    in_sig, out_sig = snpi_rbf.INPUTS, snpi_rbf.OUTPUTS
+    iface = model.interface(model.params_from_config(cfg))
+    st_sig, par_sig, in_sig, out_sig = iface.state, iface.params, iface.inputs, iface.outputs
 
-    recorder = _OriginRecorder()
+    recorder = _OriginRecorder(traced_files(model))
     previous = casadi.GlobalOptions.getSimplificationOnTheFly()
     old_trace = sys.gettrace()
     casadi.GlobalOptions.setSimplificationOnTheFly(False)
@@ -249,16 +260,16 @@ def trace_controller(cfg, precision: str) -> TracedController:
         p_vec, p = _symbols("params", par_sig)
         sys.settrace(recorder.global_trace)
         try:
-            new_state, outputs = snpi_rbf.step(x, u, p, ops)
-            reset_state = snpi_rbf.initial_state(p, ops)
+            new_state, outputs = model.step(x, u, p, ops)
+            reset_state = model.initial_state(p, ops)
         finally:
             sys.settrace(old_trace)
         step_fn = casadi.Function(
-            f"dynogen_step_{precision}", [x_vec, u_vec, p_vec],
+            f"{model.c_prefix}_step_{precision}", [x_vec, u_vec, p_vec],
             [_flat_sx(st_sig, new_state), _flat_sx(out_sig, outputs)],
             ["state", "inputs", "params"], ["next_state", "outputs"])
         reset_fn = casadi.Function(
-            f"dynogen_reset_{precision}", [p_vec], [_flat_sx(st_sig, reset_state)],
+            f"{model.c_prefix}_reset_{precision}", [p_vec], [_flat_sx(st_sig, reset_state)],
             ["params"], ["state"])
     finally:
         casadi.GlobalOptions.setSimplificationOnTheFly(previous)
@@ -268,4 +279,4 @@ def trace_controller(cfg, precision: str) -> TracedController:
                           _instruction_origins(step_fn, recorder))
     reset = TracedFunction("reset", reset_fn, (("params", par_sig),), (("state", st_sig),),
                            _instruction_origins(reset_fn, recorder))
-    return TracedController(precision, m, n, in_sig, out_sig, st_sig, par_sig, step, reset)
+    return TracedModel(model, precision, in_sig, out_sig, st_sig, par_sig, step, reset)

@@ -10,7 +10,7 @@ import pytest
 
 from dynogen.codegen import emit
 from dynogen.codegen.trace import SXOps, TracedFunction
-from dynogen.controller.signals import Signal
+from dynogen.signals import Signal
 
 
 def _traced(inputs: list[str], outputs: dict, build) -> TracedFunction:

@@ -21,7 +21,7 @@ import pytest
 from dynogen.codegen import compilers, generate, harness, reference as R, trace
 from dynogen.config import load_config
 from dynogen.controller import snpi_rbf
-from dynogen.controller.signals import element_names, flatten
+from dynogen.signals import element_names, flatten
 from dynogen.ops import float_ops
 
 CFG = load_config()

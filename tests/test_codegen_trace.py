@@ -22,7 +22,7 @@ from dynogen.codegen import reference as R
 from dynogen.codegen import trace
 from dynogen.config import load_config
 from dynogen.controller import snpi_rbf
-from dynogen.controller.signals import element_names, flatten
+from dynogen.signals import element_names, flatten
 from dynogen.ops import FloatOps, float_ops
 
 CFG = load_config()

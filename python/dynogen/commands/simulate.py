@@ -7,7 +7,8 @@ import sys
 from pathlib import Path
 
 from ..config import load_config
-from ..controller import CONTROLLERS, ControllerRunner
+from .. import registry
+from ..controller import ControllerRunner
 from ..scenarios.definitions import SCENARIOS, build_scenario
 from ..scenarios.metrics import compare_controllers_text, compute_metrics
 from ..scenarios.plots import plot_trace
@@ -21,14 +22,16 @@ def register(sub) -> None:
         description="Run one of the paper's test conditions with the DVRRT model, the bench "
                     "model and a dyno speed controller; write trace.csv (SI units, one row per "
                     "control sample), metrics.json and PNG figures into --out. With "
-                    "--controller all, the three controllers run in turn, each into its own "
+                    "--controller all, every registered speed controller runs in turn, each into its own "
                     "sub-folder, and comparison.md holds the side-by-side table.")
     p.add_argument("--scenario", required=True, choices=SCENARIOS,
                    help="dlc: ISO 3888-1 double lane change at 20 km/h; split-mu: lane change on "
                         "a bisectional road (left mu 0.4 -> 0.03 for x in 40-80 m); drive-cycle: "
                         "ECE-15 with lane changes from 28 to 55 s")
-    p.add_argument("--controller", default="snpi-rbf", choices=tuple(CONTROLLERS) + ("all",),
-                   help="dyno speed controller (default: snpi-rbf)")
+    controllers = tuple(m.name for m in registry.speed_controllers())
+    p.add_argument("--controller", default=registry.DEFAULT, choices=controllers + ("all",),
+                   help=f"dyno speed controller: a registered model of the speed-controller "
+                        f"role (default: {registry.DEFAULT}; all: {', '.join(controllers)})")
     p.add_argument("--config", type=Path, default=None,
                    help="bench configuration TOML (default: the shipped bench.toml)")
     p.add_argument("--duration", type=float, default=None,
@@ -44,7 +47,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"dynogen simulate: --duration {args.duration} must be positive", file=sys.stderr)
         return 2
     scenario = build_scenario(args.scenario, cfg)
-    names = list(CONTROLLERS) if args.controller == "all" else [args.controller]
+    names = [m.name for m in registry.speed_controllers()] if args.controller == "all" \
+        else [args.controller]
     results = {}
     with staged_output(args.out) as out:
         for name in names:

@@ -1,36 +1,17 @@
 """Dynamometer speed controllers, each `step(state, inputs, params, ops) -> (state, outputs)`.
 
-`CONTROLLERS` maps the CLI names to the controller's parameter builder, initial state
-and step; `ControllerRunner` runs one against any plant, sample by sample.
+Each controller module defines its `dynogen.model.Model`; `dynogen.registry` lists them.
+`ControllerRunner` runs any model of the speed-controller role against any plant,
+sample by sample.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Callable
-
-from . import baselines, snpi_rbf
-
-
-@dataclass(frozen=True)
-class ControllerDef:
-    name: str
-    params_from_config: Callable
-    initial_state: Callable
-    step: Callable
-
-
-CONTROLLERS = {
-    "snpi-rbf": ControllerDef("snpi-rbf", snpi_rbf.params_from_config, snpi_rbf.initial_state,
-                              snpi_rbf.step),
-    "pi": ControllerDef("pi", baselines.params_from_config, baselines.initial_state,
-                        baselines.pi_step),
-    "smc": ControllerDef("smc", baselines.params_from_config, baselines.initial_state,
-                         baselines.smc_step),
-}
-
 
 class ControllerRunner:
-    """Runs a controller against any plant, one sample per `step` call.
+    """Runs a speed-controller model against any plant, one sample per `step` call.
+
+    The plant offers every signal it has (`step(**signals)`); the runner passes the
+    model the ones it declares as inputs.
 
     >>> from dynogen.config import load_config
     >>> run = ControllerRunner("snpi-rbf", load_config())
@@ -39,21 +20,25 @@ class ControllerRunner:
     True
     """
 
-    def __init__(self, name: str, cfg, ops=None):
+    def __init__(self, model, cfg, ops=None):
+        from .. import registry
+        from ..model import params_in
         from ..ops import FLOAT64
-        if name not in CONTROLLERS:
-            raise ValueError(f"unknown controller {name!r}: expected one of {', '.join(CONTROLLERS)}")
-        self.definition = CONTROLLERS[name]
+        self.model = registry.get(model) if isinstance(model, str) else model
         self.ops = ops or FLOAT64
-        self.params = snpi_rbf.params_in(self.definition.params_from_config(cfg), self.ops)
-        self.state = self.definition.initial_state(self.params, self.ops)
+        self.params = params_in(self.model.params_from_config(cfg), self.ops)
+        self.state = self.model.initial_state(self.params, self.ops)
+        self._names = tuple(s.name for s in self.model.inputs)
 
     def reset(self) -> None:
-        self.state = self.definition.initial_state(self.params, self.ops)
+        self.state = self.model.initial_state(self.params, self.ops)
 
-    def step(self, omega_ref, domega_ref, omega_meas, fx_max, enable=1.0) -> dict:
+    def step(self, enable=1.0, **signals) -> dict:
         c = self.ops.const
-        inputs = {"omega_ref": c(omega_ref), "domega_ref": c(domega_ref),
-                  "omega_meas": c(omega_meas), "fx_max": c(fx_max), "enable": c(enable)}
-        self.state, outputs = self.definition.step(self.state, inputs, self.params, self.ops)
+        signals["enable"] = enable
+        missing = [n for n in self._names if n not in signals]
+        if missing:
+            raise KeyError(f"model {self.model.name} needs the inputs {', '.join(missing)}")
+        inputs = {name: c(signals[name]) for name in self._names}
+        self.state, outputs = self.model.step(self.state, inputs, self.params, self.ops)
         return outputs

@@ -11,14 +11,36 @@ the control law differs:
 """
 from __future__ import annotations
 
+import sys
+
+from .. import elementary
 from ..config import BenchConfig
+from ..model import Model
+from ..signals import Signal
+from . import adhesion_limit, input_guard
 from .adhesion_limit import clamp, limit_flags, torque_band, windup
-from .input_guard import (STATUS_ADHESION_LIMITED, STATUS_DISABLED, STATUS_INPUT_FAULT,
+from .input_guard import (SPEED_CONTROLLER_INPUTS, SPEED_CONTROLLER_OUTPUTS, STATUS_BITS,
+                          STATUS_ADHESION_LIMITED, STATUS_DISABLED, STATUS_INPUT_FAULT,
                           STATUS_SATURATED, guard_inputs, status_word)
-from .signals import Signal
 from .snpi_rbf import params_from_config as snpi_params
 
 STATE = (Signal("xi", unit="rad", doc="integral of the speed error"),)
+
+#: the parameters both baselines read (the SNPI-RBF's limits and initial gains, and the SMC's)
+PARAMS = (
+    Signal("ts", unit="s", doc="sample time"),
+    Signal("kp_initial", unit="N*m*s/rad", doc="fixed PI proportional gain (Table III's initial Kp)"),
+    Signal("ki_initial", unit="N*m/rad", doc="fixed PI integral gain (Table III's initial Ki)"),
+    Signal("torque_max", unit="N*m", doc="dyno torque limit"),
+    Signal("j_emulated", unit="kg*m^2", doc="inertia of (32): J1/G^2 + J2 - Jd"),
+    Signal("adhesion_lever", unit="m", doc="R_w / G of (32)"),
+    Signal("omega_limit", unit="rad/s"), Signal("domega_limit", unit="rad/s^2"),
+    Signal("fx_max_limit", unit="N"),
+    Signal("smc_lambda", unit="1/s", doc="SMC sliding surface s = e + lambda integral(e)"),
+    Signal("smc_gain", unit="N*m", doc="SMC switching gain K"),
+    Signal("smc_boundary", unit="rad/s", doc="SMC boundary layer phi"),
+    Signal("smc_linear_gain", unit="N*m*s/rad", doc="SMC linear gain k_lin"),
+)
 
 
 def params_from_config(cfg: BenchConfig) -> dict:
@@ -26,10 +48,11 @@ def params_from_config(cfg: BenchConfig) -> dict:
     bl = cfg.baselines
     p.update({"smc_lambda": bl.smc_lambda, "smc_gain": bl.smc_gain,
               "smc_boundary": bl.smc_boundary, "smc_linear_gain": bl.smc_linear_gain})
-    return p
+    return {sig.name: p[sig.name] for sig in PARAMS}
 
 
 def initial_state(p: dict, ops) -> dict:
+    """Zero integral of the speed error."""
     return {"xi": ops.const(0.0)}
 
 
@@ -77,3 +100,21 @@ def smc_step(state: dict, inputs: dict, p: dict, ops) -> tuple[dict, dict]:
         return (p["smc_linear_gain"] * s + p["smc_gain"] * switching,
                 p["smc_linear_gain"], ops.const(0.0))
     return _limited_step(state, inputs, p, ops, law)
+
+
+def _model(name: str, c_prefix: str, title: str, doc: str, step_fn) -> Model:
+    return Model(
+        name=name, c_prefix=c_prefix, doc=doc, title=title,
+        algorithm=(step_fn.__doc__ or "") + "\n\n" + __doc__[__doc__.index("Both take"):],
+        inputs=SPEED_CONTROLLER_INPUTS, outputs=SPEED_CONTROLLER_OUTPUTS,
+        state_signals=lambda p: STATE, param_signals=lambda p: PARAMS,
+        params_from_config=params_from_config, initial_state=initial_state, step=step_fn,
+        traced_modules=(elementary, input_guard, adhesion_limit, sys.modules[__name__]),
+        status_bits=STATUS_BITS, status_prefix=input_guard.STATUS_PREFIX,
+        role="speed-controller")
+
+
+PI_MODEL = _model("pi", "dynogen_pi", "Fixed-gain PI dynamometer speed controller (baseline)",
+                  "fixed-gain PI baseline with Table III's initial gains", pi_step)
+SMC_MODEL = _model("smc", "dynogen_smc", "Sliding-mode dynamometer speed controller (baseline)",
+                   "sliding-mode baseline with a boundary layer against chattering", smc_step)

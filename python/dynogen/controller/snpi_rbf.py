@@ -41,32 +41,22 @@ Deviations from the printed paper (README, "Model notes"):
 from __future__ import annotations
 
 import math
+import sys
 
 from ..config import BenchConfig
 from .adhesion_limit import clamp, limit_flags, torque_band, windup
-from .input_guard import (STATUS_ADHESION_LIMITED, STATUS_DISABLED, STATUS_INPUT_FAULT,
+from .. import elementary
+from ..model import Model, params_in  # noqa: F401  (params_in: re-exported for callers)
+from ..signals import Signal
+from .input_guard import (SPEED_CONTROLLER_INPUTS, SPEED_CONTROLLER_OUTPUTS, STATUS_BITS,
+                          STATUS_ADHESION_LIMITED, STATUS_DISABLED, STATUS_INPUT_FAULT,
                           STATUS_SATURATED, STATUS_TUNING_LOCKED, guard_inputs, status_word)
-from .signals import Signal
 
 RPM = 2.0 * math.pi / 60.0   # rad/s per rpm
 
-INPUTS = (
-    Signal("omega_ref", unit="rad/s", doc="reference dyno speed: DM speed predicted by the DVRRT model for the next sample"),
-    Signal("domega_ref", unit="rad/s^2", doc="reference acceleration (inertia term of the adhesion limit (32))"),
-    Signal("omega_meas", unit="rad/s", doc="measured dyno speed"),
-    Signal("fx_max", unit="N", doc="adhesion-limited tyre force mu * Fz of the driven wheel (30)"),
-    Signal("enable", unit="1", doc="1: control; 0: zero torque, state held"),
-)
+INPUTS = SPEED_CONTROLLER_INPUTS
 
-OUTPUTS = (
-    Signal("torque_cmd", unit="N*m", doc="dyno torque command, positive = motoring (load on the DM = -torque_cmd)"),
-    Signal("kp", unit="N*m*s/rad", doc="proportional gain Kp(k) used this sample"),
-    Signal("ki", unit="N*m/rad", doc="integral gain Ki(k) used this sample"),
-    Signal("dydu", unit="rad/s/(N*m)", doc="RBF estimate of the bench Jacobian dy/du (29)"),
-    Signal("inertia_torque", unit="N*m", doc="inertia-emulation part of the adhesion limit (32)"),
-    Signal("adhesion_torque", unit="N*m", doc="resistance part of the adhesion limit F_x,max * R_w / G (32)"),
-    Signal("status", unit="1", doc="bit flags DYNOGEN_STATUS_*", ctype="uint32"),
-)
+OUTPUTS = SPEED_CONTROLLER_OUTPUTS
 
 
 def state_signals(m: int, n: int) -> tuple[Signal, ...]:
@@ -127,13 +117,6 @@ def params_from_config(cfg: BenchConfig) -> dict:
         "omega_limit": ctl.omega_limit, "domega_limit": ctl.domega_limit,
         "fx_max_limit": ctl.fx_max_limit,
     }
-
-
-def params_in(p: dict, ops) -> dict:
-    """The parameter dict with every number converted by `ops.const` (e.g. to float32)."""
-    def conv(v):
-        return tuple(conv(x) for x in v) if isinstance(v, tuple) else ops.const(v)
-    return {k: conv(v) for k, v in p.items()}
 
 
 def initial_state(p: dict, ops) -> dict:
@@ -241,3 +224,31 @@ def step(state: dict, inputs: dict, p: dict, ops) -> tuple[dict, dict]:
         "status": status,
     }
     return new_state, outputs
+
+
+def _shape(p: dict) -> tuple[int, int]:
+    """(m nodes, n inputs) of the RBF network in a parameter dict."""
+    return len(p["c_initial"]), len(p["c_initial"][0])
+
+
+def model_of(name: str, c_prefix: str, doc: str, step_fn, inputs=INPUTS, modules=(),
+             title: str = "") -> Model:
+    """An SNPI-RBF-shaped speed controller: this module's state, parameters and init."""
+    from . import adhesion_limit, input_guard
+    return Model(
+        name=name, c_prefix=c_prefix, doc=doc,
+        algorithm=__doc__[__doc__.index("One control sample"):],
+        inputs=inputs, outputs=OUTPUTS,
+        state_signals=lambda p: state_signals(*_shape(p)),
+        param_signals=lambda p: param_signals(*_shape(p)),
+        params_from_config=params_from_config, initial_state=initial_state, step=step_fn,
+        traced_modules=(elementary, input_guard, adhesion_limit, sys.modules[__name__])
+        + tuple(modules),
+        status_bits=STATUS_BITS, status_prefix=input_guard.STATUS_PREFIX,
+        role="speed-controller", title=title)
+
+
+MODEL = model_of("snpi-rbf", "dynogen_ctrl",
+                 "single-neuron PI speed controller with RBF Jacobian identification (23)-(29) "
+                 "and the maximum-adhesion limit (30)-(32)", step,
+                 title="SNPI-RBF dynamometer speed controller")

@@ -9,9 +9,11 @@ One row of the trace per control sample k (t = k * ts):
      last sample and F_x,max = mu * Fz (30) of the driven wheel, and commands the dyno;
   5. the bench is integrated over the sample in plant sub-steps;
   6. theoretical load (22) and the model's own DM load are recorded with the bench's.
-The controller is any object with `step(omega_ref, domega_ref, omega_meas, fx_max,
-enable) -> outputs dict` (see `dynogen.controller.ControllerRunner`), one per side, so
-the same loop runs the Python reference or the generated C.
+The controller is any object with `step(**signals) -> outputs dict` (see
+`dynogen.controller.ControllerRunner`), one per side, so the same loop runs the Python
+reference or the generated C. The signals offered: omega_ref, domega_ref, omega_meas,
+fx_max, load_model (the model's DM shaft load, `T_model`, for a load feedforward) and
+enable; a controller takes the ones it declares.
 """
 from __future__ import annotations
 
@@ -88,8 +90,10 @@ def simulate(scenario: Scenario, cfg: BenchConfig, make_controller: Callable[[st
 
         side_values = {}
         for side in SIDES:
-            out = ctrl[side].step(omega_model[side], domega_model[side], meas[side],
-                                  fx_max[side], 1.0)
+            t_model = theoretical_load.dm_shaft_load(vo, side, p)
+            out = ctrl[side].step(omega_ref=omega_model[side], domega_ref=domega_model[side],
+                                  omega_meas=meas[side], fx_max=fx_max[side],
+                                  load_model=t_model, enable=1.0)
             torque_cmd = float(out["torque_cmd"])
             b = bs[side]
             for _ in range(substeps):
@@ -102,7 +106,7 @@ def simulate(scenario: Scenario, cfg: BenchConfig, make_controller: Callable[[st
             side_values[side] = (
                 omega_model[side], domega_model[side], b.omega_m, b.omega_d, omega_meas_used,
                 t_dm[side], bench.shaft_torque(b, p), t_theory[side],
-                theoretical_load.dm_shaft_load(vo, side, p), torque_cmd, b.t_dyno,
+                t_model, torque_cmd, b.t_dyno,
                 float(out["kp"]), float(out["ki"]), float(out["dydu"]),
                 float(out["inertia_torque"]), float(out["adhesion_torque"]), float(out["status"]))
 

@@ -221,7 +221,7 @@ def fault_behaviour(vectors: VectorSet, results: Results, params: dict) -> dict:
     resets = vectors.reset_mask()
     n = results.n_steps
     # state before each step: the previous row, or the initial state at a reset
-    from ..controller.signals import flatten
+    from ..signals import flatten
     from ..controller.snpi_rbf import initial_state, params_in, state_signals
     from ..ops import float_ops
     ops = float_ops(precision)

@@ -166,7 +166,7 @@ class Interface:
         return tuple(s.name for s in self.outputs if s.ctype == "uint32")
 
     def elements(self, group: str) -> list[str]:
-        from ..controller.signals import element_names
+        from ..signals import element_names
         return list(element_names(getattr(self, group)))
 
 
@@ -376,7 +376,7 @@ class Build:
     def new_params(self, precision: str, params: dict):
         """A parameter struct filled from SI parameters (`snpi_rbf.params_from_config`
         form), each value converted to the precision as the reference's ops.const does."""
-        from ..controller.signals import flatten
+        from ..signals import flatten
         from ..controller.snpi_rbf import params_in
         from ..ops import float_ops
 

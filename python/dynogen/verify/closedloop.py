@@ -46,18 +46,17 @@ class CController:
         self._step = getattr(lib, f"dynogen_ctrl_step{sfx}")
         self._reset = getattr(lib, f"dynogen_ctrl_reset{sfx}")
         self._names = tuple(s.name for s in build.iface.outputs)
+        self._inputs = tuple(s.name for s in build.iface.inputs)
         getattr(lib, f"dynogen_ctrl_init{sfx}")(self._s, self._params)
 
     def reset(self) -> None:
         self._reset(self._s)
 
-    def step(self, omega_ref, domega_ref, omega_meas, fx_max, enable=1.0) -> dict:
+    def step(self, enable=1.0, **signals) -> dict:
         i = self._in
-        i.omega_ref = omega_ref
-        i.domega_ref = domega_ref
-        i.omega_meas = omega_meas
-        i.fx_max = fx_max
-        i.enable = enable
+        signals["enable"] = enable
+        for name in self._inputs:
+            setattr(i, name, signals[name])
         self._step(self._s, i, self._out)
         o = self._out
         return {name: getattr(o, name) for name in self._names}

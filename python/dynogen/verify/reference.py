@@ -31,7 +31,7 @@ NAN_MISMATCH = np.iinfo(np.uint64).max
 def controller_declarations(params: dict):
     """(output names, output kinds, state element names, parameter element names)
     of the SNPI-RBF for the shapes in `params`."""
-    from ..controller.signals import element_names
+    from ..signals import element_names
     from ..controller.snpi_rbf import OUTPUTS, param_signals, state_signals
 
     m, n = _shape_of(params)
@@ -48,7 +48,7 @@ def _shape_of(params: dict) -> tuple[int, int]:
 
 def flat_params(params: dict, precision: str) -> np.ndarray:
     """The parameters flattened in declaration order, rounded to the precision."""
-    from ..controller.signals import flatten
+    from ..signals import flatten
     from ..controller.snpi_rbf import param_signals
 
     m, n = _shape_of(params)
@@ -66,7 +66,7 @@ def run_reference(vectors: VectorSet, precision: str = "f64", params: dict | Non
     `initial_state` at the start of every sequence.
     """
     from ..config import load_config
-    from ..controller.signals import flatten
+    from ..signals import flatten
     from ..controller.snpi_rbf import (OUTPUTS, initial_state, params_from_config, params_in,
                                        state_signals, step)
     from ..ops import float_ops

@@ -1,6 +1,6 @@
-"""Named, shaped signals of a controller: its state, inputs, outputs and parameters.
+"""Named, shaped signals of a model: its state, inputs, outputs and parameters.
 
-A controller declares its interface as tuples of `Signal`; values travel as plain
+A model declares its interface as tuples of `Signal`; values travel as plain
 dicts of name -> scalar, tuple, or tuple of tuples (row-major). The code generator
 reads the same declarations to write the C structs, so names and layout agree by
 construction.
@@ -20,6 +20,8 @@ class Signal:
     unit: str = "1"
     doc: str = ""
     ctype: str = "real"      # "real" (float32_t/float64_t) or "uint32"
+    #: valid range (lo, hi) of an input: numbers, or names of parameters ("-name" negated)
+    range: tuple | None = None
 
     @property
     def size(self) -> int:
