@@ -245,6 +245,7 @@ def _generate_model(env, cfg, model: Model, precisions, files: dict) -> tuple[di
                                               s.name for s in tm.outputs if s.ctype == "uint32")
                                           if any(s.ctype == "uint32" for s in tm.outputs)
                                           else "the outputs", tm.outputs, precision)],
+                   in_view=_flat_view(model, "in", "IN", "the inputs", tm.inputs, precision),
                    exp_doc=_docstring_lines(elementary.__doc__ or "", "Method") if uses_exp else [],
                    reset_body=reset.lines, step_body=step.lines,
                    local_helpers=[emit.helper_definition(k, precision) for k in kinds],

@@ -1658,3 +1658,13 @@ void dynogen_ctrl_out_values_f32(const dynogen_ctrl_out_f32_t *src,
     values[4] = src->inertia_torque;
     values[5] = src->adhesion_torque;
 }
+
+void dynogen_ctrl_in_from_values_f32(const float32_t values[DYNOGEN_CTRL_N_IN_F32],
+                                     dynogen_ctrl_in_f32_t *dst)
+{
+    dst->omega_ref = values[0];
+    dst->domega_ref = values[1];
+    dst->omega_meas = values[2];
+    dst->fx_max = values[3];
+    dst->enable = values[4];
+}

@@ -196,6 +196,18 @@ void dynogen_ctrl_params_values_f32(const dynogen_ctrl_params_f32_t *src,
 void dynogen_ctrl_out_values_f32(const dynogen_ctrl_out_f32_t *src,
                                 float32_t values[DYNOGEN_CTRL_N_OUT_REALS_F32]);
 
+/** Reals in dynogen_ctrl_in_from_values_f32(): the inputs. */
+#define DYNOGEN_CTRL_N_IN_F32 (5u)
+
+/**
+ * @brief Inputs from one array of reals in declaration order (the reference model's
+ *        order; for test vectors, a model link, a bus frame).
+ * @param[in]  values  DYNOGEN_CTRL_N_IN_F32 reals
+ * @param[out] dst     inputs
+ */
+void dynogen_ctrl_in_from_values_f32(const float32_t values[DYNOGEN_CTRL_N_IN_F32],
+                                     dynogen_ctrl_in_f32_t *dst);
+
 /** Default parameters, from the bench configuration (dynogen_ctrl_params_f32.c). */
 extern const dynogen_ctrl_params_f32_t dynogen_ctrl_default_params_f32;
 

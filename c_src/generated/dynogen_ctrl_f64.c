@@ -1694,3 +1694,13 @@ void dynogen_ctrl_out_values_f64(const dynogen_ctrl_out_f64_t *src,
     values[4] = src->inertia_torque;
     values[5] = src->adhesion_torque;
 }
+
+void dynogen_ctrl_in_from_values_f64(const float64_t values[DYNOGEN_CTRL_N_IN_F64],
+                                     dynogen_ctrl_in_f64_t *dst)
+{
+    dst->omega_ref = values[0];
+    dst->domega_ref = values[1];
+    dst->omega_meas = values[2];
+    dst->fx_max = values[3];
+    dst->enable = values[4];
+}

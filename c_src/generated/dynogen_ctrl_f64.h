@@ -195,6 +195,18 @@ void dynogen_ctrl_params_values_f64(const dynogen_ctrl_params_f64_t *src,
 void dynogen_ctrl_out_values_f64(const dynogen_ctrl_out_f64_t *src,
                                 float64_t values[DYNOGEN_CTRL_N_OUT_REALS_F64]);
 
+/** Reals in dynogen_ctrl_in_from_values_f64(): the inputs. */
+#define DYNOGEN_CTRL_N_IN_F64 (5u)
+
+/**
+ * @brief Inputs from one array of reals in declaration order (the reference model's
+ *        order; for test vectors, a model link, a bus frame).
+ * @param[in]  values  DYNOGEN_CTRL_N_IN_F64 reals
+ * @param[out] dst     inputs
+ */
+void dynogen_ctrl_in_from_values_f64(const float64_t values[DYNOGEN_CTRL_N_IN_F64],
+                                     dynogen_ctrl_in_f64_t *dst);
+
 /** Default parameters, from the bench configuration (dynogen_ctrl_params_f64.c). */
 extern const dynogen_ctrl_params_f64_t dynogen_ctrl_default_params_f64;
 

@@ -156,6 +156,18 @@ void dynogen_smc_params_values_f32(const dynogen_smc_params_f32_t *src,
 void dynogen_smc_out_values_f32(const dynogen_smc_out_f32_t *src,
                                float32_t values[DYNOGEN_SMC_N_OUT_REALS_F32]);
 
+/** Reals in dynogen_smc_in_from_values_f32(): the inputs. */
+#define DYNOGEN_SMC_N_IN_F32 (5u)
+
+/**
+ * @brief Inputs from one array of reals in declaration order (the reference model's
+ *        order; for test vectors, a model link, a bus frame).
+ * @param[in]  values  DYNOGEN_SMC_N_IN_F32 reals
+ * @param[out] dst     inputs
+ */
+void dynogen_smc_in_from_values_f32(const float32_t values[DYNOGEN_SMC_N_IN_F32],
+                                    dynogen_smc_in_f32_t *dst);
+
 /** Default parameters, from the bench configuration (dynogen_smc_params_f32.c). */
 extern const dynogen_smc_params_f32_t dynogen_smc_default_params_f32;
 
