@@ -1,4 +1,5 @@
-"""Generated files: committed output up to date, deterministic, manifest, exact C API."""
+"""Generated files of every registered model: committed output up to date, deterministic,
+manifest, exact C API."""
 from __future__ import annotations
 
 import hashlib
@@ -10,35 +11,41 @@ import sys
 
 import pytest
 
+from dynogen import registry
 from dynogen.codegen import compilers as C
 from dynogen.codegen import generate
 from dynogen.config import load_config
-from dynogen.controller import input_guard, snpi_rbf
 
 CFG = load_config()
-M, N = CFG.controller.rbf_nodes, CFG.controller.rbf_inputs
-EXPECTED_FILES = {"dynogen_ctrl_f64.h", "dynogen_ctrl_f64.c", "dynogen_ctrl_params_f64.c",
-                  "dynogen_ctrl_f32.h", "dynogen_ctrl_f32.c", "dynogen_ctrl_params_f32.c",
-                  "manifest.json"}
+MODELS = registry.models()
+SNPI = registry.get("snpi-rbf")
+
+
+def expected_files(models=MODELS, precisions=("f64", "f32")) -> set[str]:
+    out = {"manifest.json"}
+    for model in models:
+        for p in generate.precisions_of(model, precisions):
+            out |= set(generate.file_names(model, p))
+    return out
 
 
 @pytest.fixture(scope="module")
 def fresh():
-    return generate.generate(CFG)
+    return generate.generate(CFG, MODELS)
 
 
 def test_committed_output_is_what_the_generator_writes(fresh):
     """Fails when regenerating for the shipped configuration would change c_src/generated/
-    (run `dynogen codegen --out c_src/generated` and commit)."""
+    (run `dynogen codegen --model all --out c_src/generated` and commit)."""
     committed = {p.name for p in C.GENERATED.iterdir() if p.is_file()}
-    assert committed == EXPECTED_FILES
+    assert committed == expected_files()
     stale = [name for name, text in fresh.files.items()
              if (C.GENERATED / name).read_bytes() != text.encode("utf-8")]
     assert stale == [], f"stale generated files: {stale}; regenerate with dynogen codegen"
 
 
 def test_generation_is_deterministic_in_process(fresh):
-    again = generate.generate(CFG)
+    again = generate.generate(CFG, MODELS)
     assert again.files == fresh.files
 
 
@@ -49,7 +56,8 @@ def test_generation_is_deterministic_across_processes(tmp_path, fresh):
     for seed in ("1", "4242"):
         env = dict(os.environ, PYTHONHASHSEED=seed)
         procs.append((seed, subprocess.Popen(
-            [sys.executable, "-m", "dynogen", "codegen", "--out", str(tmp_path / seed)], env=env,
+            [sys.executable, "-m", "dynogen", "codegen", "--model", "all", "--out",
+             str(tmp_path / seed)], env=env,
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)))
     for seed, proc in procs:
         out, err = proc.communicate(timeout=120)
@@ -60,56 +68,83 @@ def test_generation_is_deterministic_across_processes(tmp_path, fresh):
         assert a == text.encode("utf-8"), name
 
 
-def test_manifest_describes_the_files(fresh):
+def test_manifest_lists_every_model(fresh):
     man = json.loads(fresh.files["manifest.json"])
     assert man["version"] and man["generator"] == "dynogen codegen"
     assert man["config_sha256"] == hashlib.sha256(CFG.source_text.encode()).hexdigest()
-    assert man["model_source_sha256"] == generate.model_source_sha256()
-    assert man["parameters_sha256"] == generate.params_sha256(snpi_rbf.params_from_config(CFG))
-    assert set(man["files"]) == EXPECTED_FILES - {"manifest.json"}
+    assert list(man["models"]) == sorted(m.name for m in MODELS)   # json keys sorted
+    assert set(man["files"]) == expected_files() - {"manifest.json"}
     for name, digest in man["files"].items():
         assert hashlib.sha256(fresh.files[name].encode()).hexdigest() == digest
-    for fn in ("dynogen_ctrl_step_f64", "dynogen_ctrl_step_f32", "dynogen_ctrl_reset_f64",
-               "dynogen_ctrl_reset_f32"):
-        info = man["functions"][fn]
-        assert info["operations"] == sum(info["operation_counts"].values())
-    assert man["functions"]["dynogen_ctrl_step_f64"]["operations"] > 0
+    for model in MODELS:
+        entry = man["models"][model.name]
+        assert entry["c_prefix"] == model.c_prefix and entry["role"] == model.role
+        assert entry["model_source_sha256"] == generate.model_source_sha256(model)
+        assert entry["parameters_sha256"] == generate.params_sha256(model.params_from_config(CFG))
+        assert set(entry["files"]) == expected_files([model]) - {"manifest.json"}
+        for p in model.precisions:
+            for kind in ("step", "reset"):
+                info = entry["functions"][f"{model.c_prefix}_{kind}_{p}"]
+                assert info["operations"] == sum(info["operation_counts"].values())
+            assert entry["functions"][f"{model.c_prefix}_step_{p}"]["operations"] > 0
     assert "/work" not in fresh.files["manifest.json"]
 
 
+def test_models_hash_their_own_sources():
+    """Each model's hash covers its own modules: the baselines' does not depend on
+    snpi_rbf.py's text through the SNPI-RBF step, but both cover input_guard."""
+    sources = {m.name: generate.model_sources(m) for m in MODELS}
+    assert "dynogen/controller/snpi_rbf.py" in sources["snpi-rbf"]
+    assert "dynogen/controller/baselines.py" in sources["pi"]
+    assert "dynogen/controller/baselines.py" not in sources["snpi-rbf"]
+    for name in sources:
+        assert "dynogen/controller/input_guard.py" in sources[name]
+        assert "dynogen/ops.py" in sources[name]
+    assert generate.model_source_sha256(registry.get("pi")) != generate.model_source_sha256(SNPI)
+
+
 def test_files_start_with_the_generated_banner(fresh):
+    by_prefix = {m.c_prefix: m for m in MODELS}
     for name, text in fresh.files.items():
-        if name.endswith((".c", ".h")):
-            head = text.splitlines()[:3]
-            assert head[0].startswith("/* Generated by dynogen "), name
-            assert generate.model_source_sha256() in head[1]
-            assert generate.params_sha256(snpi_rbf.params_from_config(CFG)) in head[2]
-            assert "/work/" not in text and "/tmp/" not in text, name
+        if not name.endswith((".c", ".h")):
+            continue
+        model = by_prefix[re.sub(r"(_params)?_f(32|64)\.[ch]$", "", name)]
+        head = text.splitlines()[:4]
+        assert head[0].startswith("/* Generated by dynogen "), name
+        assert generate.model_source_sha256(model) in head[1]
+        assert generate.params_sha256(model.params_from_config(CFG)) in head[2]
+        assert f"--model {model.name}" in head[3]
+        assert "/work/" not in text and "/tmp/" not in text, name
 
 
 def test_hashes_follow_the_parameters():
-    other = load_config()
-    p = dict(snpi_rbf.params_from_config(other))
+    p = dict(SNPI.params_from_config(CFG))
     h = generate.params_sha256(p)
     p["eta"] = 0.5
     assert generate.params_sha256(p) != h
 
 
+def _flat(text: str) -> str:
+    return re.sub(r"\s+", " ", re.sub(r"/\*.*?\*/", "", text, flags=re.S))
+
+
+@pytest.mark.parametrize("model", MODELS, ids=lambda m: m.name)
 @pytest.mark.parametrize("precision,real", [("f64", "float64_t"), ("f32", "float32_t")])
-def test_header_declares_the_exact_api(fresh, precision, real):
-    h = fresh.files[f"dynogen_ctrl_{precision}.h"]
-    flat = re.sub(r"\s+", " ", re.sub(r"/\*.*?\*/", "", h, flags=re.S))
-    s = "_" + precision
-    for proto in (f"void dynogen_ctrl_init{s}(dynogen_ctrl{s}_t *S, const dynogen_ctrl_params{s}_t *P);",
-                  f"void dynogen_ctrl_reset{s}(dynogen_ctrl{s}_t *S);",
-                  f"void dynogen_ctrl_step{s}(dynogen_ctrl{s}_t *S, const dynogen_ctrl_in{s}_t *in, "
-                  f"dynogen_ctrl_out{s}_t *out);",
-                  f"extern const dynogen_ctrl_params{s}_t dynogen_ctrl_default_params{s};",
-                  f"typedef struct {{ dynogen_ctrl_params{s}_t params; dynogen_ctrl_state{s}_t state; }} "
-                  f"dynogen_ctrl{s}_t;"):
+def test_header_declares_the_exact_api(fresh, model, precision, real):
+    h = fresh.files[f"{model.c_prefix}_{precision}.h"]
+    flat = _flat(h)
+    s, x = "_" + precision, model.c_prefix
+    for proto in (f"void {x}_init{s}({x}{s}_t *S, const {x}_params{s}_t *P);",
+                  f"void {x}_reset{s}({x}{s}_t *S);",
+                  f"void {x}_step{s}({x}{s}_t *S, const {x}_in{s}_t *in, {x}_out{s}_t *out);",
+                  f"extern const {x}_params{s}_t {x}_default_params{s};",
+                  f"void {x}_in_from_values{s}(const {real} values[{x.upper()}_N_IN{s.upper()}], "
+                  f"{x}_in{s}_t *dst);",
+                  f"typedef struct {{ {x}_params{s}_t params; {x}_state{s}_t state; }} {x}{s}_t;"):
         assert proto in flat, proto
-    for name, value, _doc in input_guard.STATUS_BITS:
-        assert f"#define DYNOGEN_STATUS_{name} ({value}u)" in h
+    for bit in model.status_bits:
+        assert f"#define {model.status_macro(bit)} ({bit.value}u)" in h
+    assert f"#ifndef {x.upper()}{s.upper()}_H" in h
 
     def struct_fields(tag):
         m = re.search(r"typedef struct \{ ([^}]*) \} " + tag + ";", flat)
@@ -120,18 +155,25 @@ def test_header_declares_the_exact_api(fresh, precision, real):
         ctype = "uint32_t" if sig.ctype == "uint32" else real
         return f"{ctype} {sig.name}" + "".join(f"[{k}]" for k in sig.shape)
 
-    assert struct_fields(f"dynogen_ctrl_params{s}_t") == [decl(x) for x in snpi_rbf.param_signals(M, N)]
-    assert struct_fields(f"dynogen_ctrl_state{s}_t") == [decl(x) for x in snpi_rbf.state_signals(M, N)]
-    assert struct_fields(f"dynogen_ctrl_in{s}_t") == [decl(x) for x in snpi_rbf.INPUTS]
-    assert struct_fields(f"dynogen_ctrl_out{s}_t") == [decl(x) for x in snpi_rbf.OUTPUTS]
-    assert "uint32_t status" in flat
-    assert "c_initial[6][3]" in flat
+    iface = model.interface(model.params_from_config(CFG))
+    assert struct_fields(f"{x}_params{s}_t") == [decl(v) for v in iface.params]
+    assert struct_fields(f"{x}_state{s}_t") == [decl(v) for v in iface.state]
+    assert struct_fields(f"{x}_in{s}_t") == [decl(v) for v in iface.inputs]
+    assert struct_fields(f"{x}_out{s}_t") == [decl(v) for v in iface.outputs]
 
 
-def test_step_is_straight_line_single_assignment(fresh):
+def test_snpi_rbf_header_shapes(fresh):
+    flat = _flat(fresh.files["dynogen_ctrl_f64.h"])
+    m, n = CFG.controller.rbf_nodes, CFG.controller.rbf_inputs
+    assert "uint32_t status" in flat and f"c_initial[{m}][{n}]" in flat
+
+
+@pytest.mark.parametrize("model", MODELS, ids=lambda m: m.name)
+def test_step_is_straight_line_single_assignment(fresh, model):
     """Straight-line code, except the one conditional store of the next state."""
-    text = fresh.files["dynogen_ctrl_f64.c"]
-    body = text[text.index("void dynogen_ctrl_step_f64("):]
+    x = model.c_prefix
+    text = fresh.files[f"{x}_f64.c"]
+    body = text[text.index(f"void {x}_step_f64("):]
     body = body[body.index("{") + 1: body.index("\n}\n")]     # up to the step's closing brace
     branches = []
     for line in body.splitlines():
@@ -144,21 +186,31 @@ def test_step_is_straight_line_single_assignment(fresh):
         assert code.startswith(("const float64_t ", "const bool ", "const uint32_t ", "S->state.",
                                 "out->")), code
         assert code.count("=") == 1 or "==" in code or "<=" in code or "!=" in code, code
-    assert branches == ["i", "}", "}"]          # one if, with braces and an else
+    assert branches in ([], ["i", "}", "}"])        # at most one if, with braces and an else
     code_only = re.sub(r"/\*.*?\*/", "", body, flags=re.S)
-    assert len(re.findall(r"(^|\W)if(\W|$)", code_only)) == 1
+    assert len(re.findall(r"(^|\W)if(\W|$)", code_only)) == len(branches) // 3
     for word in ("for", "while", "goto", "return", "?"):
         assert not re.search(rf"(^|\W){re.escape(word)}(\W|$)", code_only), word
-    # equations and source lines are carried into the comments
+    step_module = model.step.__module__.rsplit(".", 1)[-1]
+    assert f"{step_module}.{model.step.__name__} line" in body or f"{step_module}." in body
+
+
+def test_snpi_rbf_step_carries_the_equations(fresh):
+    text = fresh.files["dynogen_ctrl_f64.c"]
+    body = text[text.index("void dynogen_ctrl_step_f64("):]
     for tag in ("(23)", "(24)", "(25)", "(26)", "(27)", "(28)", "(29)", "(32)"):
         assert tag in body, tag
     assert "snpi_rbf.step line" in body and "elementary._reduced_exp line" in body
+    assert "if (c" in body                           # the held state: one conditional block
 
 
 def test_default_parameters_file_holds_the_config_values(fresh):
     text = fresh.files["dynogen_ctrl_params_f64.c"]
-    p = snpi_rbf.params_from_config(CFG)
+    p = SNPI.params_from_config(CFG)
     assert f".ts = {p['ts']!r}," in text
     assert ".ki_max = ((float64_t)INFINITY)," in text and "#include <math.h>" in text
     text32 = fresh.files["dynogen_ctrl_params_f32.c"]
     assert ".ki_max = ((float32_t)INFINITY)," in text32 and ".eta = 0.8f," in text32
+    pi = fresh.files["dynogen_pi_params_f64.c"]
+    assert f".kp_initial = {registry.get('pi').params_from_config(CFG)['kp_initial']!r}," in pi
+    assert "eta" not in _flat(pi)                   # only the parameters the baseline reads

@@ -21,6 +21,7 @@ import pytest
 from dynogen.codegen import reference as R
 from dynogen.codegen import trace
 from dynogen.config import load_config
+from dynogen import registry
 from dynogen.controller import snpi_rbf
 from dynogen.signals import element_names, flatten
 from dynogen.ops import FloatOps, float_ops
@@ -28,11 +29,12 @@ from dynogen.ops import FloatOps, float_ops
 CFG = load_config()
 M, N = CFG.controller.rbf_nodes, CFG.controller.rbf_inputs
 PARAMS = snpi_rbf.params_from_config(CFG)
+SNPI = registry.get("snpi-rbf")
 
 
 @pytest.fixture(scope="module")
 def traced64():
-    return trace.trace_controller(CFG, "f64")
+    return trace.trace_model(SNPI, CFG, "f64")
 
 
 def test_sxops_offers_every_floatops_method():
@@ -65,7 +67,7 @@ def test_sxops_builds_the_documented_operations():
 
 def test_trace_restores_casadi_simplification_setting():
     before = casadi.GlobalOptions.getSimplificationOnTheFly()
-    trace.trace_controller(CFG, "f32")
+    trace.trace_model(SNPI, CFG, "f32")
     assert casadi.GlobalOptions.getSimplificationOnTheFly() == before
 
 

@@ -1,4 +1,4 @@
-"""`dynogen` command line: simulate, codegen, verify, pil.
+"""`dynogen` command line: models, simulate, codegen, verify, pil.
 
 Each subcommand lives in `dynogen.commands.<name>` with `register(subparsers)`;
 a command returns its exit status. Configuration errors exit with status 2.
@@ -11,15 +11,17 @@ import sys
 
 from . import __version__
 from .config import ConfigError
+from .registry import RegistryError
 
-COMMANDS = ("simulate", "codegen", "verify", "pil")
+COMMANDS = ("models", "simulate", "codegen", "verify", "pil")
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="dynogen",
-        description="Reference model, C code generator and back-to-back verification for the "
-                    "dynamometer speed controller (SNPI-RBF) of a DEP HIL test bench.")
+        description="Reference models, C code generator and back-to-back verification for the "
+                    "dynamometer speed controllers (SNPI-RBF and others) of a DEP HIL test "
+                    "bench. `dynogen models` lists the registered models.")
     parser.add_argument("--version", action="version", version=f"dynogen {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name in COMMANDS:
@@ -28,12 +30,19 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    try:
+        parser = build_parser()
+    except RegistryError as exc:
+        print(f"dynogen: model registry: {exc}", file=sys.stderr)
+        return 2
     args = parser.parse_args(argv)
     try:
         return int(args.run(args))
     except ConfigError as exc:
         print(f"dynogen: configuration error: {exc}", file=sys.stderr)
+        return 2
+    except RegistryError as exc:
+        print(f"dynogen: model registry: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:
         print(f"dynogen: {exc}", file=sys.stderr)

@@ -23,10 +23,15 @@ ENTRIES = (
     "dynogen.controller.snpi_rbf:MODEL",
     "dynogen.controller.baselines:PI_MODEL",
     "dynogen.controller.baselines:SMC_MODEL",
+    "dynogen.controller.snpi_rbf_ff:MODEL",
 )
 
 _extra: list[Model] = []
 _env_loaded = False
+
+
+class RegistryError(ValueError):
+    """A registry entry cannot be loaded, or two models clash."""
 
 
 class UnknownModel(KeyError):
@@ -39,10 +44,13 @@ class UnknownModel(KeyError):
 def _load(entry: str) -> Model:
     module, _, attr = entry.partition(":")
     if not attr:
-        raise ValueError(f"model entry {entry!r}: expected 'module:attribute'")
-    model = getattr(importlib.import_module(module), attr)
+        raise RegistryError(f"model entry {entry!r}: expected 'module:attribute'")
+    try:
+        model = getattr(importlib.import_module(module), attr)
+    except (ImportError, AttributeError) as exc:
+        raise RegistryError(f"model entry {entry!r} cannot be loaded: {exc}") from exc
     if not isinstance(model, Model):
-        raise TypeError(f"model entry {entry!r} is a {type(model).__name__}, not a Model")
+        raise RegistryError(f"model entry {entry!r} is a {type(model).__name__}, not a Model")
     return model
 
 
@@ -57,7 +65,10 @@ def _from_environment() -> None:
 
 def register(model: Model) -> Model:
     """Add a model at run time (its name and C prefix must be new)."""
-    check_unique(list(_builtin()) + _extra + [model])
+    try:
+        check_unique(list(_builtin()) + _extra + [model])
+    except ValueError as exc:
+        raise RegistryError(str(exc)) from exc
     _extra.append(model)
     return model
 

@@ -71,9 +71,8 @@ def run(args) -> int:
     for path in removed:
         print(f"removed {path} (stale: not of this generation)")
     for name, entry in result.manifest["models"].items():
-        ops = ", ".join(f"{p}: {info['operations']} operations"
-                        for p, info in ((f.rsplit("_", 1)[-1], i)
-                                        for f, i in entry["functions"].items() if "_step_" in f))
-        print(f"  {name} ({entry['c_prefix']}): {ops}; {result.model_seconds[name]:.2f} s")
+        steps = ", ".join(f"{fn} {info['operations']} operations"
+                          for fn, info in entry["functions"].items() if "_step_" in fn)
+        print(f"  {name}: {steps} ({result.model_seconds[name]:.2f} s)")
     print(f"dynogen codegen: {len(written)} files in {args.out} ({result.seconds:.2f} s)")
     return 0
