@@ -1,6 +1,7 @@
 /**
  * @file dynogen_math.h
- * @brief Exact, portable powers of two used by the generated controller instead of libm.
+ * @brief Exact, portable powers of two used by the generated models instead of libm, and
+ *        the selects and logic the generated code calls.
  *
  * Hand-written. The generated C expands exp() from + - * / and one exact function, 2^k
  * for an integer-valued k, so it computes the same bits with every C library and on
@@ -225,6 +226,87 @@ static inline float32_t dynogen_pow2i_nonpos_inline_f32(float32_t k)
     const uint32_t j = (uint32_t)(-k);                 /* exact: an integer in [0, 128] */
     const float32_t result = negative_power[j];
     return result;
+}
+
+/*
+ * Selects and logic of the generated code, `static inline` so every generated source
+ * shares one definition (no two files define an internal identifier of the same name,
+ * MISRA C:2012 rule 5.9) and the compiler expands them in place. They are functions,
+ * not inline operators: cppcheck's value-flow analysis (run by the MISRA gate) is
+ * superlinear in the number of inline ?:, && and || in one function. The select is a
+ * real `c ? a : b` with a fixed operand order (no arithmetic, so -0.0 stays -0.0).
+ */
+
+/* select c ? a : b (the model's where / if_else) */
+static inline float64_t dynogen_sel_f64(bool c, float64_t a, float64_t b)
+{
+    return c ? a : b;
+}
+
+/* select c ? a : b of unsigned integers (status bits) */
+static inline uint32_t dynogen_selu_f64(bool c, uint32_t a, uint32_t b)
+{
+    return c ? a : b;
+}
+
+/* select c ? a : b of conditions */
+static inline bool dynogen_selc_f64(bool c, bool a, bool b)
+{
+    return c ? a : b;
+}
+
+/* logical and (both operands are plain values) */
+static inline bool dynogen_and_f64(bool a, bool b)
+{
+    return a && b;
+}
+
+/* logical or (both operands are plain values) */
+static inline bool dynogen_or_f64(bool a, bool b)
+{
+    return a || b;
+}
+
+/* logical not */
+static inline bool dynogen_not_f64(bool a)
+{
+    return !a;
+}
+
+/* select c ? a : b (the model's where / if_else) */
+static inline float32_t dynogen_sel_f32(bool c, float32_t a, float32_t b)
+{
+    return c ? a : b;
+}
+
+/* select c ? a : b of unsigned integers (status bits) */
+static inline uint32_t dynogen_selu_f32(bool c, uint32_t a, uint32_t b)
+{
+    return c ? a : b;
+}
+
+/* select c ? a : b of conditions */
+static inline bool dynogen_selc_f32(bool c, bool a, bool b)
+{
+    return c ? a : b;
+}
+
+/* logical and (both operands are plain values) */
+static inline bool dynogen_and_f32(bool a, bool b)
+{
+    return a && b;
+}
+
+/* logical or (both operands are plain values) */
+static inline bool dynogen_or_f32(bool a, bool b)
+{
+    return a || b;
+}
+
+/* logical not */
+static inline bool dynogen_not_f32(bool a)
+{
+    return !a;
 }
 
 #endif /* DYNOGEN_MATH_H */

@@ -51,12 +51,12 @@ from .passes.schedule import schedule_body
 from .passes.specialise import split_body
 from .passes.ssa import to_ssa
 from .passes.type_values import type_values
-from .passes.write_c import CTYPE, HELPER_ORDER, c_literal, helper_definition, write_body
+from .passes.write_c import CTYPE, HELPER_ORDER, c_literal, write_body
 from .trace import TracedFunction
 
 __all__ = [
     "CTYPE", "CodegenError", "Emitted", "HELPER_ORDER", "c_comment_text", "c_literal",
-    "emit_function", "equations", "helper_definition",
+    "emit_function", "equations",
 ]
 
 

@@ -220,7 +220,6 @@ def _generate_model(env, cfg, model: Model, precisions, files: dict) -> tuple[di
         tm = trace.trace_model(model, cfg, precision)
         step = emit.emit_function(tm.step, precision, integer_names=int_names)
         reset = emit.emit_function(tm.reset, precision)
-        kinds = [k for k in emit.HELPER_ORDER if k in step.local_helpers + reset.local_helpers]
         if step.uses_infinity or reset.uses_infinity:
             raise emit.CodegenError(f"{model.name}: an infinite constant in the step or reset code")
         inits, uses_inf = [], False
@@ -248,7 +247,6 @@ def _generate_model(env, cfg, model: Model, precisions, files: dict) -> tuple[di
                    in_view=_flat_view(model, "in", "IN", "the inputs", tm.inputs, precision),
                    exp_doc=_docstring_lines(elementary.__doc__ or "", "Method") if uses_exp else [],
                    reset_body=reset.lines, step_body=step.lines,
-                   local_helpers=[emit.helper_definition(k, precision) for k in kinds],
                    params_init=inits, uses_infinity=uses_inf)
         h_name, c_name, p_name = file_names(model, precision)
         files[h_name] = env.get_template("header.h.j2").render(ctx)

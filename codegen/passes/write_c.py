@@ -6,8 +6,8 @@ comments (`comments`), the input and output layouts and the precision. Gives a `
 the lines of C, one single-assignment `const` local per operation (constants exact,
 with round-trip digits, float32-rounded with an `f` suffix in f32), each input, state
 and parameter element read into a `const` local just before its first use, the stores,
-and what the body uses (operation counts, INFINITY, dynogen_math.h helpers, local
-helpers of `HELPER_ORDER`, whose definitions `helper_definition` writes).
+and what the body uses (operation counts, INFINITY, the dynogen_math.h helpers, among
+them the selects and logic of `HELPER_ORDER`).
 """
 from __future__ import annotations
 
@@ -59,36 +59,20 @@ def c_literal(value: float, precision: str) -> str:
 
 
 # --------------------------------------------------------------------------------------
-# local helpers
+# selects and logic
 # --------------------------------------------------------------------------------------
-# Local helpers of a generated source file. Selects and logic are small static functions
-# (inlined by any optimising compiler) rather than inline operators: cppcheck's value-flow
-# analysis (run by the MISRA gate) is superlinear in the number of inline ?:, && and ||
-# in one function and takes minutes on the step; with the helpers it takes about a
-# second. The select is a real `c ? a : b` with a fixed operand order (no arithmetic, so
-# -0.0 stays -0.0, unlike CasADi's IF_ELSE_ZERO sum).
+# Selects and logic are calls of small `static inline` functions of dynogen_math.h
+# (shared by every generated file, expanded by any optimising compiler) rather than
+# inline operators: cppcheck's value-flow analysis (run by the MISRA gate) is
+# superlinear in the number of inline ?:, && and || in one function and takes minutes
+# on the step; with the helpers it takes about a second. The select is a real
+# `c ? a : b` with a fixed operand order (no arithmetic, so -0.0 stays -0.0, unlike
+# CasADi's IF_ELSE_ZERO sum).
 HELPER_ORDER = ("sel", "selu", "selc", "and", "or", "not")
 
 
 def helper_name(kind: str, precision: str) -> str:
     return f"dynogen_{kind}_{precision}"
-
-
-def helper_definition(kind: str, precision: str) -> list[str]:
-    real = CTYPE[precision]
-    name = helper_name(kind, precision)
-    spec = {
-        "sel": (real, f"bool c, {real} a, {real} b", "c ? a : b",
-                "select c ? a : b (the model's where / if_else)"),
-        "selu": ("uint32_t", "bool c, uint32_t a, uint32_t b", "c ? a : b",
-                 "select c ? a : b of unsigned integers (status bits)"),
-        "selc": ("bool", "bool c, bool a, bool b", "c ? a : b", "select c ? a : b of conditions"),
-        "and": ("bool", "bool a, bool b", "a && b", "logical and (both operands are plain values)"),
-        "or": ("bool", "bool a, bool b", "a || b", "logical or (both operands are plain values)"),
-        "not": ("bool", "bool a", "!a", "logical not"),
-    }[kind]
-    ret, args, expr, doc = spec
-    return [f"/* {doc} */", f"static {ret} {name}({args})", "{", f"    return {expr};", "}"]
 
 
 # --------------------------------------------------------------------------------------
