@@ -161,3 +161,97 @@ def test_comment_text_is_safe_inside_a_c_comment():
     assert "*/" not in text and "/*" not in text and "//" not in text and "??" not in text
     assert text.isascii()
     assert emit.equations("# (25)-(29) and (32), not (100)") == ["(25)-(29)", "(32)"]
+
+
+def _random_stateful(rng: random.Random) -> TracedFunction:
+    """A random small graph over a 3-element state and a few inputs: arithmetic,
+    selects, comparisons, 2^k; the next state picks random values (state elements
+    included, so stores move state around), held under a condition or not."""
+    before = casadi.GlobalOptions.getSimplificationOnTheFly()
+    casadi.GlobalOptions.setSimplificationOnTheFly(False)
+    try:
+        st, x = casadi.SX.sym("s", 3), casadi.SX.sym("x", rng.randrange(1, 5))
+        pool = [st[i] for i in range(3)] + [x[i] for i in range(x.numel())]
+        pool += [casadi.SX(c) for c in (0.0, 1.0, -2.5, 0.5)]
+        for _ in range(rng.randrange(1, 40)):
+            a, b = rng.choice(pool), rng.choice(pool)
+            k = rng.randrange(7)
+            pool.append([a + b, a - b, a * b, a / b, casadi.if_else(a < b, a, b),
+                         2 ** casadi.if_else(a < casadi.SX(0.0), a, casadi.SX(0.0)), -a][k])
+        run = pool[-1] > 0
+        held = rng.random() < 0.6
+        new = casadi.vertcat(*[casadi.if_else(run, rng.choice(pool), st[i]) if held
+                               else rng.choice(pool) for i in range(3)])
+        fn = casadi.Function("toy", [st, x], [new, casadi.vertcat(rng.choice(pool))])
+    finally:
+        casadi.GlobalOptions.setSimplificationOnTheFly(before)
+    ss = (Signal("s", shape=(3,)),)
+    ins = tuple(Signal(f"x{i}") for i in range(x.numel()))
+    return TracedFunction("toy", fn, (("state", ss), ("in", ins)), (("state", ss), ("out", (Signal("y"),))))
+
+
+def test_random_graphs_never_read_a_state_element_after_its_store():
+    """Stores may wait on each other (s1' = s2 while s2' is computed, ...): the element a
+    store overwrites is read into its local first. 400 random graphs, both precisions'
+    schedules are the same, f64 checked."""
+    import re
+
+    rng = random.Random(20261216)
+    for case in range(400):
+        lines = emit.emit_function(_random_stateful(rng), "f64").lines
+        written: set[str] = set()
+        for line in lines:
+            code = re.sub(r"/\*.*?\*/", "", line)
+            m = re.match(r"\s*S->state\.(s\[\d\]) = (.*);", code)
+            reads = re.findall(r"S->state\.(s\[\d\])", m.group(2) if m else code)
+            assert not written & set(reads), f"case {case}: {line!r} reads an overwritten element"
+            if m:
+                written.add(m.group(1))
+
+
+_NEXT_STATE = {
+    "swap": lambda s, u: (s[1], s[0], s[2]),
+    "rotate": lambda s, u: (s[1], s[2], s[0]),
+    "shift in": lambda s, u: (s[1] + u, s[2], u),
+}
+
+
+@pytest.mark.parametrize("held", [False, True])
+@pytest.mark.parametrize("case", sorted(_NEXT_STATE))
+def test_stores_that_wait_on_each_other_read_what_they_overwrite_first(case, held):
+    """The next state moves state elements around (s1' = s2 while s2 is overwritten, ...),
+    held or not under a condition: the element a store overwrites is read into its local
+    first; nothing reads a state element after its store."""
+    import re
+
+    from dynogen.codegen import trace
+    from dynogen.model import Model
+    from dynogen.signals import Signal as Sig
+
+    names = ("s0", "s1", "s2")
+    state = tuple(Sig(n) for n in names)
+
+    def step(s, u, p, ops):
+        new = dict(zip(names, _NEXT_STATE[case](tuple(s[n] for n in names), u["u"])))
+        if held:
+            new = ops.where_tree(u["u"] > ops.const(0.0), new, s)
+        return new, {"y": p["g"] * u["u"] + s["s0"]}
+
+    model = Model(
+        name="moves", c_prefix="moves", doc="state moves", algorithm="see the test",
+        inputs=(Sig("u", range=(-1.0, 1.0)),), outputs=(Sig("y"),),
+        state_signals=lambda p: state, param_signals=lambda p: (Sig("g"),),
+        params_from_config=lambda cfg: {"g": 2.0},
+        initial_state=lambda p, ops: {n: ops.const(0.0) for n in names},
+        step=step, traced_modules=())
+    tm = trace.trace_model(model, None, "f64")
+    lines = emit.emit_function(tm.step, "f64").lines
+    written: set[str] = set()
+    for line in lines:
+        code = re.sub(r"/\*.*?\*/", "", line)
+        m = re.match(r"\s*S->state\.(\w+) = (.*);", code)
+        reads = re.findall(r"S->state\.(\w+)", m.group(2) if m else code)
+        assert not written & set(reads), f"{line!r} reads an overwritten element"
+        if m:
+            written.add(m.group(1))
+    assert written, "no state stored"

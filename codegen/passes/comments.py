@@ -127,6 +127,9 @@ def _block_notes(nodes: list[Node], events, signals) -> list[Note]:
     last_signal = None
     first = True
     for kind, what in events:
+        if kind == "load":
+            notes.append((False, []))
+            continue
         if kind == "store":
             role, sig = signals[what]
             if (what[0], sig.name) != last_signal:

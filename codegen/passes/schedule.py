@@ -3,7 +3,8 @@
 Takes the graph (`SSA.nodes`), the `Body` of `specialise.split_body` and the input
 and output layouts. Gives, for each block of `Body.blocks()`, its events in statement
 order: ("op", node) for a statement, ("store", key) for a store of a non-output
-(state) element. `pressure_schedule` keeps few values live: model-source order, each
+(state) element, ("load", node) for an input read into its local before a store
+overwrites it (only where stores swap state elements). `pressure_schedule` keeps few values live: model-source order, each
 statement as late as it is needed, inputs read at their first use, state stored as
 soon as computed (and after the element it overwrites has been read), so blocks still
 carry the source line and the paper's equations. Reordering independent operations
@@ -16,7 +17,7 @@ from collections import Counter
 from .ir import SSA, CodegenError, Key, Node, postorder, reachable
 from .specialise import Block, Body
 
-#: ("op", node id) or ("store", output element)
+#: ("op", node id), ("store", output element) or ("load", input node read into its local)
 Event = tuple[str, object]
 
 
@@ -114,7 +115,7 @@ def pressure_schedule(nodes: list[Node], ops, stores, live_out: set[int],
         return v not in opset or v in done
 
     def read_done(x: int) -> bool:          # input x read, or nobody left to read it
-        return x in loaded or remaining[x] == 0
+        return x in loaded or (remaining[x] == 0 and x not in live_out)
 
     def use(v: int) -> None:
         remaining[v] -= 1
@@ -174,6 +175,17 @@ def pressure_schedule(nodes: list[Node], ops, stores, live_out: set[int],
             if waiting[u] == 0:
                 ready.add(u)
         flush()
+    # stores that wait on each other (the next state moves state elements, s1' = s2 while
+    # s2 is overwritten), or on an element an output after the block reads: read the
+    # element a store overwrites into its local first
+    while pending:
+        blocked = [x for _k, v, after in pending if available(v)
+                   for x in after if x != v and not read_done(x) and nodes[x].op == "input"]
+        if not blocked:
+            break
+        loaded.add(blocked[0])
+        events.append(("load", blocked[0]))
+        flush()
     if pending or len(done) != len(opset):     # pragma: no cover - cannot happen
         raise CodegenError("internal error: statements left unscheduled")
     return events
@@ -190,7 +202,8 @@ def schedule_body(nodes: list[Node], body: Body, ins, outs) -> list[list[Event]]
     """`pressure_schedule` of every block of `body.blocks()`, in that order.
 
     A state store comes after the reads of the `in` inputs and of the state element it
-    overwrites; the branches start with the inputs the common part has read.
+    overwrites (by the statements, or by an output the block writes at its end); the
+    branches start with the inputs the common part has read.
     """
     input_node = {node.ref: k for k, node in enumerate(nodes) if node.op == "input"}
     in_nodes = {k for k, node in enumerate(nodes)
@@ -206,13 +219,16 @@ def schedule_body(nodes: list[Node], body: Body, ins, outs) -> list[list[Event]]
 
     def events(block: Block, loaded: set[int]) -> list[Event]:
         stores = []
+        live_out = set(block.live_out)
         for key in block.early:
             after = set(in_nodes)
             old = old_value(key)
             if old is not None:
                 after.add(old)
+                if old in block.tail:        # an output of this block reads the old value
+                    live_out.add(old)
             stores.append((key, block.values[key], after))
-        return pressure_schedule(nodes, block.ops, stores, block.live_out, loaded)
+        return pressure_schedule(nodes, block.ops, stores, live_out, loaded)
 
     out = [events(body.common, set())]
     if body.hold is not None:

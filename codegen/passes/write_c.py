@@ -201,6 +201,9 @@ def write_body(nodes: list[Node], body: Body, clamp_free: set[int], events: list
                 out.append("")
             for text in texts:
                 out.append(f"{pad}/* {text} */")
+            if kind == "load":
+                load(what)
+                continue
             if kind == "store":
                 role, _sig = signals[what]
                 elem = outs[what[0]][1][what[1]]
