@@ -1,22 +1,30 @@
 # Firmware stub of the dyno speed controller, for the QEMU MPS2 boards.
 #
-#   make                          production images of every target/precision
-#   make image TARGET=cortex-m7 PRECISION=f32 VARIANT=pil
+#   make                          production images of every target/precision (MODEL)
+#   make image TARGET=cortex-m7 PRECISION=f32 VARIANT=pil MODEL=dynogen_pi
+#   make model-header MODEL=dynogen_smc PRECISION=f64   only write fw_model.h
 #   make plugin                   the QEMU instruction-count plugin (host gcc)
 #   make clean
 #
+# MODEL     C prefix of the generated model the image runs (default dynogen_ctrl, the
+#           SNPI-RBF; `dynogen models` lists each model's prefix). Any speed controller:
+#           inputs with omega_meas, outputs with torque_cmd and status, parameter ts.
 # TARGET    cortex-m4f (QEMU mps2-an386, default precision f32)
 #           cortex-m7  (QEMU mps2-an500, default precision f64)
 # PRECISION f32 | f64  (f64 on cortex-m4f runs on software double precision)
 # VARIANT   production (no semihosting, no stdio) | pil (semihosting vector player)
 # FAULT_TEST 0 | 1 (PIL: undefined instruction at start) | 2 (PIL: hangs)
 # C_SRC     hand-written controller support C (dynogen_types.h, dynogen_math.c)
-# GEN_DIR   generated controller C (dynogen_ctrl_<prec>.{h,c}, dynogen_ctrl_params_<prec>.c)
-# BUILD     output root; one folder per configuration below it
+# GEN_DIR   generated model C (<MODEL>_<prec>.{h,c}, <MODEL>_params_<prec>.c)
+# BUILD     output root; one folder per model and configuration below it
+#
+# The firmware names the model only through fw_model.h, written into the build folder
+# from src/fw_model.h.in with MODEL and PRECISION filled in.
 
 SHELL := /bin/bash
 FW_DIR := $(patsubst %/,%,$(dir $(abspath $(lastword $(MAKEFILE_LIST)))))
 
+MODEL ?= dynogen_ctrl
 TARGET ?= cortex-m4f
 VARIANT ?= production
 FAULT_TEST ?= 0
@@ -45,6 +53,9 @@ PRECISION ?= $(DEFAULT_PRECISION)
 ifeq ($(filter $(PRECISION),f32 f64),)
   $(error PRECISION must be f32 or f64, not '$(PRECISION)')
 endif
+ifneq ($(shell echo '$(MODEL)' | grep -Ex '[a-z_][a-z0-9_]*'),$(MODEL))
+  $(error MODEL must be a generated model's lower-case C prefix (e.g. dynogen_pi), not '$(MODEL)')
+endif
 ifeq ($(filter $(VARIANT),production pil),)
   $(error VARIANT must be production or pil, not '$(VARIANT)')
 endif
@@ -55,10 +66,12 @@ ifneq ($(FAULT_TEST),0)
   FAULT_SUFFIX := -fault$(FAULT_TEST)
 endif
 
-NAME := dynogen-fw-$(TARGET)-$(PRECISION)-$(VARIANT)$(FAULT_SUFFIX)
-OUT := $(BUILD)/$(TARGET)-$(PRECISION)-$(VARIANT)$(FAULT_SUFFIX)
+NAME := $(MODEL)-fw-$(TARGET)-$(PRECISION)-$(VARIANT)$(FAULT_SUFFIX)
+OUT := $(BUILD)/$(MODEL)/$(TARGET)-$(PRECISION)-$(VARIANT)$(FAULT_SUFFIX)
 ELF := $(OUT)/$(NAME).elf
 PREC_UPPER := $(shell echo $(PRECISION) | tr a-z A-Z)
+MODEL_UPPER := $(shell echo $(MODEL) | tr a-z A-Z)
+MODEL_HEADER := $(OUT)/include/fw_model.h
 
 # C99 without contraction or fast-math: the target must compute the host's bits.
 CSTD := -std=c99 -ffp-contract=off -fno-fast-math
@@ -80,7 +93,7 @@ DEFS := -DFW_PRECISION_$(PREC_UPPER)
 ifeq ($(VARIANT),pil)
   DEFS += -DFW_PIL -DFW_FAULT_TEST=$(FAULT_TEST)
 endif
-INCS := -I$(FW_DIR)/src -I$(FW_DIR)/pil -I$(C_SRC) -I$(GEN_DIR)
+INCS := -I$(OUT)/include -I$(FW_DIR)/src -I$(FW_DIR)/pil -I$(C_SRC) -I$(GEN_DIR)
 COMMON_CFLAGS := $(CPU_FLAGS) $(CSTD) $(WARN) -ffunction-sections -fdata-sections \
           -fno-common -fstack-usage -MMD -MP $(DEFS) $(INCS)
 CFLAGS := $(COMMON_CFLAGS) $(OPT)
@@ -99,7 +112,7 @@ COMMON_SRC := $(FW_DIR)/src/startup.c $(FW_DIR)/src/cpu.c $(FW_DIR)/src/control_
 PROD_SRC := $(FW_DIR)/src/main_prod.c $(FW_DIR)/src/hal_stub.c $(FW_DIR)/src/fault_prod.c
 PIL_SRC := $(FW_DIR)/pil/main_pil.c $(FW_DIR)/pil/hal_pil.c $(FW_DIR)/pil/fault_pil.c \
            $(FW_DIR)/pil/semihost.c $(FW_DIR)/pil/pil_io.c $(FW_DIR)/pil/stack_probe.c
-CTRL_SRC := $(GEN_DIR)/dynogen_ctrl_$(PRECISION).c $(GEN_DIR)/dynogen_ctrl_params_$(PRECISION).c \
+CTRL_SRC := $(GEN_DIR)/$(MODEL)_$(PRECISION).c $(GEN_DIR)/$(MODEL)_params_$(PRECISION).c \
             $(C_SRC)/dynogen_math.c
 
 ifeq ($(VARIANT),pil)
@@ -109,41 +122,50 @@ else
 endif
 
 FW_OBJ := $(patsubst $(FW_DIR)/%.c,$(OUT)/fw/%.o,$(FW_SRC))
-CTRL_OBJ := $(OUT)/ctrl/dynogen_ctrl_$(PRECISION).o $(OUT)/ctrl/dynogen_ctrl_params_$(PRECISION).o \
+CTRL_OBJ := $(OUT)/ctrl/$(MODEL)_$(PRECISION).o $(OUT)/ctrl/$(MODEL)_params_$(PRECISION).o \
             $(OUT)/ctrl/dynogen_math.o
 OBJ := $(FW_OBJ) $(CTRL_OBJ)
 
 # Rebuild everything when the configuration (flags, source folders) changes.
-CONFIG_TEXT := $(CC) $(CFLAGS) $(CTRL_CFLAGS) $(STARTUP_CFLAGS) $(LDFLAGS) $(LDLIBS) $(C_SRC) $(GEN_DIR)
+CONFIG_TEXT := $(MODEL) $(CC) $(CFLAGS) $(CTRL_CFLAGS) $(STARTUP_CFLAGS) $(LDFLAGS) $(LDLIBS) $(C_SRC) $(GEN_DIR)
 CONFIG_STAMP := $(OUT)/build.cfg
 
 PLUGIN_SRC := $(FW_DIR)/plugin/insn_count.c
 PLUGIN := $(BUILD)/plugin/libdynogen_insn.so
 
-.PHONY: all image check-sources plugin sizes clean FORCE
+.PHONY: all image model-header check-sources plugin sizes clean FORCE
 
 all:
-	$(MAKE) -f $(FW_DIR)/Makefile image TARGET=cortex-m4f PRECISION=f32 VARIANT=production
-	$(MAKE) -f $(FW_DIR)/Makefile image TARGET=cortex-m7 PRECISION=f64 VARIANT=production
-	$(MAKE) -f $(FW_DIR)/Makefile image TARGET=cortex-m7 PRECISION=f32 VARIANT=production
+	$(MAKE) -f $(FW_DIR)/Makefile image TARGET=cortex-m4f PRECISION=f32 VARIANT=production MODEL=$(MODEL)
+	$(MAKE) -f $(FW_DIR)/Makefile image TARGET=cortex-m7 PRECISION=f64 VARIANT=production MODEL=$(MODEL)
+	$(MAKE) -f $(FW_DIR)/Makefile image TARGET=cortex-m7 PRECISION=f32 VARIANT=production MODEL=$(MODEL)
 
 image: check-sources $(ELF)
 	@echo "$(ELF) ($(QEMU_MACHINE))"
 
+model-header: $(MODEL_HEADER)
+	@echo "$(MODEL_HEADER)"
+
 check-sources:
-	@for f in $(CTRL_SRC) $(C_SRC)/dynogen_types.h $(GEN_DIR)/dynogen_ctrl_$(PRECISION).h; do \
-	  [ -f "$$f" ] || { echo "missing $$f: generate the controller C first (dynogen codegen --out $(GEN_DIR))" >&2; exit 1; }; \
+	@for f in $(CTRL_SRC) $(C_SRC)/dynogen_types.h $(GEN_DIR)/$(MODEL)_$(PRECISION).h; do \
+	  [ -f "$$f" ] || { echo "missing $$f: generate the controller C first (dynogen codegen --model NAME --out $(GEN_DIR))" >&2; exit 1; }; \
 	done
 
 $(CONFIG_STAMP): FORCE
 	@mkdir -p $(OUT)
 	@echo '$(CONFIG_TEXT)' | cmp -s - $@ || echo '$(CONFIG_TEXT)' > $@
 
-$(OUT)/fw/src/startup.o: $(FW_DIR)/src/startup.c $(CONFIG_STAMP)
+# fw_* names -> the generated API of $(MODEL) in $(PRECISION)
+$(MODEL_HEADER): $(FW_DIR)/src/fw_model.h.in $(CONFIG_STAMP)
+	@mkdir -p $(dir $@)
+	sed -e 's/@MODEL@/$(MODEL)/g' -e 's/@MACRO@/$(MODEL_UPPER)/g' -e 's/@PREC@/$(PRECISION)/g' \
+	    -e 's/@PRECU@/$(PREC_UPPER)/g' $< > $@.tmp && mv $@.tmp $@
+
+$(OUT)/fw/src/startup.o: $(FW_DIR)/src/startup.c $(CONFIG_STAMP) $(MODEL_HEADER)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) $(STARTUP_CFLAGS) -c $< -o $@
 
-$(OUT)/fw/%.o: $(FW_DIR)/%.c $(CONFIG_STAMP)
+$(OUT)/fw/%.o: $(FW_DIR)/%.c $(CONFIG_STAMP) $(MODEL_HEADER)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) -c $< -o $@
 

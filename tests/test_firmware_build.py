@@ -8,7 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from dynogen.verify.pil import build_image, default_c_dirs
+from dynogen import registry
+from dynogen.verify.pil import build_image, default_c_dirs, symbols
 
 CONFIGS = [("cortex-m4f", "f32"), ("cortex-m7", "f64"), ("cortex-m7", "f32")]
 GEN_DIR = Path(os.environ.get("DYNOGEN_FW_GEN_DIR") or default_c_dirs()[1])
@@ -44,6 +45,28 @@ def test_production_image(target, precision):
     assert any(p.name == f"dynogen_ctrl_{precision}.su" for p in sus)
 
 
+@pytest.mark.parametrize("variant", ["production", "pil"])
+@pytest.mark.parametrize("name", [m.name for m in registry.speed_controllers()])
+def test_every_speed_controller_builds(name, variant):
+    """Each registered speed controller's image: warning-free, its own step linked and
+    called from the control loop, no other model's code in it."""
+    model = registry.get(name)
+    b = build_image("cortex-m7", "f32", variant, gen_dir=GEN_DIR, model=model)
+    assert b.warnings == 0 and "warning" not in b.output.lower(), b.output
+    assert b.folder.parent.name == model.c_prefix and model.c_prefix in b.elf.name
+    syms = symbols(b.elf)
+    prefixes = {m.c_prefix for m in registry.models()}
+    for fn in ("step", "init", "in_from_values", "default_params"):
+        assert f"{model.c_prefix}_{fn}_f32" in syms, fn
+    for other in prefixes - {model.c_prefix}:
+        assert not [s for s in syms if s.startswith(other + "_")], other
+    calls = _disassembly(b.elf)
+    tick = calls[calls.index("<control_loop_tick>:"):]
+    tick = tick[:tick.index("\n\n")]
+    assert f"<{model.c_prefix}_step_f32>" in tick
+    assert f"<{model.c_prefix}_in_from_values_f32>" in tick
+
+
 @pytest.mark.parametrize("target,precision", CONFIGS)
 def test_pil_image(target, precision):
     b = build_image(target, precision, "pil", gen_dir=GEN_DIR)
@@ -75,7 +98,11 @@ def test_vector_table_and_fpu_enable_first():
     assert "memcpy" not in body and "memset" not in body       # init loops stay loops
 
 
-def test_bad_configuration_is_refused():
-    r = subprocess.run(["make", "-C", str(Path(__file__).resolve().parents[1] / "firmware_stub"),
-                        "image", "TARGET=cortex-m3"], capture_output=True, text=True)
+def test_bad_configuration_is_refused(tmp_path):
+    fw = str(Path(__file__).resolve().parents[1] / "firmware_stub")
+    r = subprocess.run(["make", "-C", fw, "image", "TARGET=cortex-m3"], capture_output=True,
+                       text=True)
     assert r.returncode != 0 and "TARGET must be cortex-m4f or cortex-m7" in r.stdout + r.stderr
+    r = subprocess.run(["make", "-C", fw, "image", "MODEL=no_such_model", f"BUILD={tmp_path}"],
+                       capture_output=True, text=True)
+    assert r.returncode != 0 and "missing" in r.stderr and "no_such_model_f32.c" in r.stderr

@@ -8,6 +8,9 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
+from dynogen import registry
 from dynogen.verify.pil import default_c_dirs
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -15,13 +18,17 @@ FW = ROOT / "firmware_stub"
 GEN_DIR = Path(os.environ.get("DYNOGEN_FW_GEN_DIR") or default_c_dirs()[1])
 
 
-def test_firmware_is_misra_clean(tmp_path):
+@pytest.mark.parametrize("name", [m.name for m in registry.speed_controllers()])
+def test_firmware_is_misra_clean(tmp_path, name):
+    """Built for each registered speed controller (its fw_model.h), all four
+    configurations."""
+    prefix = registry.get(name).c_prefix
     report = tmp_path / "misra.json"
     r = subprocess.run([sys.executable, str(FW / "misra" / "check_misra.py"), "--gen-dir",
-                        str(GEN_DIR), "--json", str(report)], capture_output=True, text=True,
-                       timeout=300)
+                        str(GEN_DIR), "--model", prefix, "--json", str(report)],
+                       capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr
-    assert "0 findings" in r.stdout
+    assert "0 findings" in r.stdout and f"models: {prefix})" in r.stdout
 
 
 def test_deviations_have_rule_place_and_reason():

@@ -1,5 +1,6 @@
-"""Processor-in-the-loop on QEMU: 0 ULP against the Python reference, metrics, faults,
-missing tools. Every test runs (a missing tool is a failure, not a skip)."""
+"""Processor-in-the-loop on QEMU of the default model (snpi-rbf): 0 ULP against the
+Python reference, metrics, faults, missing tools. Every test runs (a missing tool is a
+failure, not a skip). The other models: tests/test_firmware_models.py."""
 from __future__ import annotations
 
 import functools
@@ -54,6 +55,7 @@ def test_bit_identical_to_reference(pil_runs, target, precision):
     assert eq["values_compared"] == n * eq["signals_compared"]
     assert eq["signals_compared"] == 7 + 66          # every output and every state element
     assert report["firmware_metrics"]["steps_run"] == n
+    assert report["model"]["name"] == "snpi-rbf" and report["model"]["c_prefix"] == "dynogen_ctrl"
     assert (out / "results.dgr").is_file() and (out / "pil.json").is_file()
 
 
@@ -98,6 +100,19 @@ def test_issue_targets_are_met(pil_runs, target, precision):
     assert t["step_stack_bytes"]["value"] >= report["stack"]["measured_step_peak_bytes"]
     assert all(v["applies"] and v["met"] for v in t.values()), t
     assert report["targets_met"]
+
+
+def test_enforce_targets_fails_a_missed_target(tmp_path, monkeypatch):
+    """--enforce-targets turns a missed target into exit 1: with the instruction limit
+    lowered below the measured maximum, the same bit-identical run fails."""
+    from dynogen.verify import pil
+    monkeypatch.setitem(pil.LIMITS, "instructions_per_step", 100)
+    status = cli_main(["pil", "--target", "cortex-m7", "--scale", "0.02", "--enforce-targets",
+                       "--c-dir", str(GEN_DIR), "--out", str(tmp_path / "o")])
+    report = json.loads((tmp_path / "o" / "pil.json").read_text())
+    assert report["equivalent"] and not report["targets_met"]
+    assert status == 1 and not report["passed"]
+    assert "instructions_per_step_max" in report["problem"]
 
 
 def test_fault_handler_exits_instead_of_hanging(tmp_path):
@@ -150,11 +165,13 @@ def test_cli_end_to_end(tmp_path, capsys):
     assert report["equivalence"]["bit_identical"]
     text = capsys.readouterr().out
     assert "instructions/step" in text and "pil.json" in text
+    assert report["model"]["name"] == "snpi-rbf"         # the default model
     # the results file reads back with the model's declarations
-    from dynogen.verify.reference import controller_declarations
+    from dynogen import registry
     from dynogen.config import load_config
-    from dynogen.controller.snpi_rbf import params_from_config
-    outs, _, st, par = controller_declarations(params_from_config(load_config()))
+    from dynogen.verify.pil import declarations
+    model = registry.get("snpi-rbf")
+    outs, _, st, par = declarations(model, model.params_from_config(load_config()))
     res = read_results(out / "results.dgr", outs, st, par)
     assert res.n_steps == report["vectors"]["steps"]
 

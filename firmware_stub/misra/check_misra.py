@@ -1,10 +1,12 @@
 """MISRA C:2012 check of the firmware stub with cppcheck's MISRA addon.
 
-    python firmware_stub/misra/check_misra.py [--gen-dir DIR] [--c-src DIR]
+    python firmware_stub/misra/check_misra.py [--model PREFIX ...] [--gen-dir DIR] [--c-src DIR]
 
 Runs cppcheck 2.10 (`--enable=all`, MISRA addon) over the firmware sources in each
 build configuration (production and PIL, f32 and f64; one configuration at a time,
-since the variants define the same HAL functions), with the project's rule-text file
+since the variants define the same HAL functions) for each model given by its C
+prefix (default dynogen_ctrl), with the model's fw_model.h written by the firmware
+Makefile (`make model-header`), and with the project's rule-text file
 (codegen/misra/rule_texts.txt, the code generation's MISRA gate; or
 firmware_stub/misra/rule_texts.txt when that one is absent) so every finding
 carries its text. Findings in firmware_stub/ files are checked against the
@@ -57,13 +59,28 @@ def deviations() -> dict[tuple[str, str], str]:
     return out
 
 
-def run(variant: str, precision: str, gen_dir: Path, c_src: Path, work: Path) -> list[dict]:
+def model_header(model: str, precision: str, gen_dir: Path, c_src: Path, work: Path) -> Path:
+    """The folder of fw_model.h for the model and precision, written by the Makefile."""
+    r = subprocess.run(["make", "-s", "--no-print-directory", "-C", str(FW), "model-header",
+                        f"MODEL={model}", f"PRECISION={precision}", f"BUILD={work / 'fw'}",
+                        f"GEN_DIR={gen_dir}", f"C_SRC={c_src}"],
+                       capture_output=True, text=True)
+    lines = r.stdout.strip().splitlines()
+    if r.returncode != 0 or not lines or not Path(lines[-1]).is_file():
+        raise RuntimeError(f"make model-header MODEL={model} PRECISION={precision} failed:\n"
+                           + r.stdout + r.stderr)
+    return Path(lines[-1]).parent
+
+
+def run(variant: str, precision: str, gen_dir: Path, c_src: Path, work: Path,
+        model: str = "dynogen_ctrl") -> list[dict]:
     rule_texts = next((p for p in RULE_TEXT_CANDIDATES if p.is_file()), None)
     args = [f"--rule-texts={rule_texts}"] if rule_texts else []
-    cfg = work / f"misra-{variant}-{precision}.json"
+    cfg = work / f"misra-{model}-{variant}-{precision}.json"
     cfg.write_text(json.dumps({"script": str(ADDON), "args": args}))
-    build = work / f"build-{variant}-{precision}"
+    build = work / f"build-{model}-{variant}-{precision}"
     build.mkdir(parents=True, exist_ok=True)
+    include = model_header(model, precision, gen_dir, c_src, work)
     defs = [f"-DFW_PRECISION_{precision.upper()}"]
     if variant == "pil":
         defs += ["-DFW_PIL", "-DFW_FAULT_TEST=0"]
@@ -71,7 +88,7 @@ def run(variant: str, precision: str, gen_dir: Path, c_src: Path, work: Path) ->
            f"--addon={cfg}", f"--addon-python={sys.executable}", f"--cppcheck-build-dir={build}",
            "--suppress=missingIncludeSystem", "--suppress=unusedFunction", "--quiet",
            "--template={file}|{line}|{id}|{severity}|{message}", "-D__GNUC__", *defs,
-           f"-I{FW / 'src'}", f"-I{FW / 'pil'}", f"-I{c_src}", f"-I{gen_dir}",
+           f"-I{include}", f"-I{FW / 'src'}", f"-I{FW / 'pil'}", f"-I{c_src}", f"-I{gen_dir}",
            *[str(FW / s) for s in VARIANTS[variant]]]
     proc = subprocess.run(cmd, capture_output=True, text=True, cwd=work)
     findings = []
@@ -85,15 +102,18 @@ def run(variant: str, precision: str, gen_dir: Path, c_src: Path, work: Path) ->
                 continue            # controller C: the code generation gate's
             rule = parts[2].replace("misra-c2012-", "")
             findings.append({"file": rel, "line": int(parts[1]), "rule": rule,
-                             "text": parts[4], "config": f"{variant}/{precision}"})
+                             "text": parts[4], "config": f"{model}/{variant}/{precision}"})
         elif line.strip():
             findings.append({"file": "cppcheck", "line": 0, "rule": "output", "text": line.strip(),
-                             "config": f"{variant}/{precision}"})
+                             "config": f"{model}/{variant}/{precision}"})
     return findings
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--model", action="append", default=None, metavar="PREFIX",
+                    help="C prefix of a generated model to build the firmware for (repeat for "
+                         "several; default dynogen_ctrl)")
     ap.add_argument("--gen-dir", type=Path, default=ROOT / "c_src" / "generated")
     ap.add_argument("--c-src", type=Path, default=ROOT / "c_src")
     ap.add_argument("--json", type=Path, default=None, help="write all findings here")
@@ -102,16 +122,25 @@ def main(argv=None) -> int:
         print("check_misra: cppcheck and its MISRA addon are needed: apt-get install cppcheck",
               file=sys.stderr)
         return 2
-    for f in ("dynogen_ctrl_f32.h", "dynogen_ctrl_f64.h"):
-        if not (a.gen_dir / f).is_file():
-            print(f"check_misra: {a.gen_dir / f} missing (generated controller C)", file=sys.stderr)
-            return 2
+    models = a.model or ["dynogen_ctrl"]
+    for model in models:
+        for f in (f"{model}_f32.h", f"{model}_f64.h"):
+            if not (a.gen_dir / f).is_file():
+                print(f"check_misra: {a.gen_dir / f} missing (generated controller C)",
+                      file=sys.stderr)
+                return 2
     devs = deviations()
     findings = []
     with tempfile.TemporaryDirectory() as tmp:
-        for variant in VARIANTS:
-            for precision in ("f32", "f64"):
-                findings += run(variant, precision, a.gen_dir.resolve(), a.c_src.resolve(), Path(tmp))
+        for model in models:
+            for variant in VARIANTS:
+                for precision in ("f32", "f64"):
+                    try:
+                        findings += run(variant, precision, a.gen_dir.resolve(),
+                                        a.c_src.resolve(), Path(tmp), model)
+                    except RuntimeError as exc:
+                        print(f"check_misra: {exc}", file=sys.stderr)
+                        return 2
     unique = {(f["file"], f["line"], f["rule"]): f for f in findings}
     open_findings, deviated = [], []
     for f in unique.values():
@@ -123,7 +152,8 @@ def main(argv=None) -> int:
         print(f"deviation  {f['file']}:{f['line']}: {f['rule']} {f['text']}")
     for f in sorted(open_findings, key=lambda f: (f["file"], f["line"])):
         print(f"FINDING    {f['file']}:{f['line']}: {f['rule']} {f['text']} [{f['config']}]")
-    print(f"{len(open_findings)} findings, {len(deviated)} covered by MISRA_DEVIATIONS.md")
+    print(f"{len(open_findings)} findings, {len(deviated)} covered by MISRA_DEVIATIONS.md "
+          f"(models: {', '.join(models)})")
     return 1 if open_findings else 0
 
 

@@ -2,19 +2,21 @@
  * @file hal_pil.c
  * @brief PIL implementation of the HAL's sensor and actuator side.
  *
- * The speed sensor and the model-link references return input record k of the
- * buffer; the torque write records the outputs and the whole controller state of
- * step k and advances k. After the last armed record it stops the control timer,
+ * Input record k of the buffer holds the model's inputs in declaration order (the
+ * vector file's columns): the model link returns the record, the speed sensor its
+ * omega_meas; the torque write records the outputs and the whole controller
+ * state of step k and advances k. After the last armed record it stops the control timer,
  * so exactly the armed number of steps runs.
  */
 #include <stdbool.h>
 #include <stdint.h>
 
 #include "control_loop.h"
+#include "cpu.h"
 #include "hal.h"
 #include "pil.h"
 
-static fw_real_t pil_in_buffer[PIL_CHUNK_STEPS * PIL_N_INPUTS];
+static fw_real_t pil_in_buffer[PIL_CHUNK_STEPS * FW_CTRL_N_IN];
 static uint8_t pil_record_buffer[PIL_CHUNK_STEPS * PIL_OUT_RECORD_MAX];
 static volatile uint32_t pil_step;       /* record of the current tick */
 static volatile uint32_t pil_n_steps;    /* records armed */
@@ -24,7 +26,7 @@ static fw_real_t pil_input_value(uint32_t k, uint32_t signal);
 
 static fw_real_t pil_input_value(uint32_t k, uint32_t signal)
 {
-    return pil_in_buffer[(k * PIL_N_INPUTS) + signal];
+    return pil_in_buffer[(k * FW_CTRL_N_IN) + signal];
 }
 
 fw_real_t *pil_hal_input_buffer(void)
@@ -51,11 +53,21 @@ bool pil_hal_done(void)
 
 void pil_hal_input(uint32_t k, fw_ctrl_in_t *in)
 {
-    in->omega_ref = pil_input_value(k, 0u);
-    in->domega_ref = pil_input_value(k, 1u);
-    in->omega_meas = pil_input_value(k, 2u);
-    in->fx_max = pil_input_value(k, 3u);
-    in->enable = pil_input_value(k, 4u);
+    fw_ctrl_in_from_values(&pil_in_buffer[k * FW_CTRL_N_IN], in);
+}
+
+uint32_t pil_hal_replay(fw_ctrl_t *instance, uint32_t n_steps)
+{
+    fw_ctrl_in_t in;
+    fw_ctrl_out_t out;
+    uint32_t k;
+    const uint32_t sp = fw_cpu_msp();
+    for (k = 0u; k < n_steps; k++)
+    {
+        pil_hal_input(k, &in);
+        fw_ctrl_step(instance, &in, &out);
+    }
+    return sp;
 }
 
 void hal_init(void)
@@ -65,16 +77,19 @@ void hal_init(void)
 
 fw_real_t hal_speed_sensor_read(void)
 {
-    return pil_input_value(pil_step, 2u);
+    fw_ctrl_in_t in;
+    pil_hal_input(pil_step, &in);
+    return in.omega_meas;
 }
 
-void hal_reference_read(hal_reference_t *ref)
+void hal_model_link_read(fw_real_t values[FW_CTRL_N_IN])
 {
     const uint32_t k = pil_step;
-    ref->omega_ref = pil_input_value(k, 0u);
-    ref->domega_ref = pil_input_value(k, 1u);
-    ref->fx_max = pil_input_value(k, 3u);
-    ref->enable = pil_input_value(k, 4u);
+    uint32_t i;
+    for (i = 0u; i < FW_CTRL_N_IN; i++)
+    {
+        values[i] = pil_input_value(k, i);
+    }
 }
 
 void hal_torque_write(const fw_ctrl_out_t *out)

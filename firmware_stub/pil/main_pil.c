@@ -35,7 +35,6 @@
 #define PIL_FORMAT_VERSION (1u)
 #define PIL_VEC_HEADER_BYTES (32u)
 #define PIL_RES_HEADER_BYTES (40u)
-#define PIL_KINDS_BYTES (8u)
 #define PIL_N_METRICS (10u)
 #define PIL_METRIC_NAME_BYTES (20u)
 
@@ -180,15 +179,7 @@ static uint32_t write_result_header(int32_t file, uint32_t n_steps)
     pil_put_u32(&header[28], n_steps);
     pil_put_u32(&header[32], pil_record_bytes());
     pil_put_u32(&header[36], 0u);   /* no names block: the host knows the declarations */
-    /* output kinds: 'f' real, 'u' uint32; padded to 4 bytes */
-    header[40] = (uint8_t)'f';
-    header[41] = (uint8_t)'f';
-    header[42] = (uint8_t)'f';
-    header[43] = (uint8_t)'f';
-    header[44] = (uint8_t)'f';
-    header[45] = (uint8_t)'f';
-    header[46] = (uint8_t)'u';
-    header[47] = 0u;
+    pil_put_output_kinds(&header[PIL_RES_HEADER_BYTES]);
     pil_pack_params(params, &control_loop_instance()->params);
     if ((sh_write(file, header, PIL_RES_HEADER_BYTES + PIL_KINDS_BYTES)
          != (PIL_RES_HEADER_BYTES + PIL_KINDS_BYTES))
@@ -241,19 +232,15 @@ static uint32_t run_chunk(uint32_t n)
     return status;
 }
 
-/* thread-mode run of the same inputs on a second instance: stack depth of the step */
+/* thread-mode run of the same inputs on a second instance: stack depth of the step.
+ * The depth is taken below the SP at which pil_hal_replay() calls the step; the frame
+ * of pil_stack_depth() lies above it, inside the frame pil_hal_replay() had, so the
+ * measurement does not count itself. */
 static void probe_chunk(uint32_t n)
 {
-    const uint32_t sp = fw_cpu_msp();
-    fw_ctrl_in_t in;
-    fw_ctrl_out_t out;
-    uint32_t k;
+    uint32_t sp;
     pil_stack_paint();
-    for (k = 0u; k < n; k++)
-    {
-        pil_hal_input(k, &in);
-        fw_ctrl_step(&pil_probe_instance, &in, &out);
-    }
+    sp = pil_hal_replay(&pil_probe_instance, n);
     const uint32_t depth = pil_stack_depth(sp);
     if (depth > pil_figures.step_stack_peak)
     {

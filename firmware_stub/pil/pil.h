@@ -3,10 +3,11 @@
  * @brief Processor-in-the-loop build: vector player and result recorder.
  *
  * File formats (little-endian) are documented in python/dynogen/verify/vectors.py,
- * which writes the vector file and reads the result file; the layout of one result
- * record is fixed by pil_pack_record() below: the controller outputs in declaration
- * order (reals, then status as uint32), then every state element in declaration
- * order, arrays row-major.
+ * which writes the vector file and reads the result file. One input record holds the
+ * model's inputs in declaration order (FW_CTRL_N_IN reals). The layout of one result
+ * record is fixed by pil_pack_record() below: the real outputs in declaration order
+ * (fw_ctrl_out_values), the status as uint32, then every state element in
+ * declaration order, arrays row-major.
  */
 #ifndef FW_PIL_H
 #define FW_PIL_H
@@ -16,29 +17,8 @@
 
 #include "fw_ctrl.h"
 
-#if defined(FW_PRECISION_F32)
-typedef dynogen_ctrl_params_f32_t fw_ctrl_params_t;   /**< parameter struct */
-typedef dynogen_ctrl_state_f32_t fw_ctrl_state_t;     /**< state struct */
-/* the generated flat views, in the reference model's element order */
-#define fw_ctrl_state_values dynogen_ctrl_state_values_f32
-#define fw_ctrl_params_values dynogen_ctrl_params_values_f32
-#define fw_ctrl_out_values dynogen_ctrl_out_values_f32
-#define FW_CTRL_N_STATE DYNOGEN_CTRL_N_STATE_F32
-#define FW_CTRL_N_PARAMS DYNOGEN_CTRL_N_PARAMS_F32
-#define FW_CTRL_N_OUT_REALS DYNOGEN_CTRL_N_OUT_REALS_F32
-#else
-typedef dynogen_ctrl_params_f64_t fw_ctrl_params_t;
-typedef dynogen_ctrl_state_f64_t fw_ctrl_state_t;
-#define fw_ctrl_state_values dynogen_ctrl_state_values_f64
-#define fw_ctrl_params_values dynogen_ctrl_params_values_f64
-#define fw_ctrl_out_values dynogen_ctrl_out_values_f64
-#define FW_CTRL_N_STATE DYNOGEN_CTRL_N_STATE_F64
-#define FW_CTRL_N_PARAMS DYNOGEN_CTRL_N_PARAMS_F64
-#define FW_CTRL_N_OUT_REALS DYNOGEN_CTRL_N_OUT_REALS_F64
-#endif
-
-/** Inputs per step: omega_ref, domega_ref, omega_meas, fx_max, enable. */
-#define PIL_N_INPUTS (5u)
+/** Inputs per step: the model's, in declaration order. */
+#define PIL_N_INPUTS (FW_CTRL_N_IN)
 /** Steps per chunk: vectors are read and results written one chunk at a time. */
 #define PIL_CHUNK_STEPS (128u)
 /** Most sequences in one vector file. */
@@ -47,6 +27,8 @@ typedef dynogen_ctrl_state_f64_t fw_ctrl_state_t;
 #define PIL_REAL_BYTES ((uint32_t)sizeof(fw_real_t))
 /** Bytes of one input record. */
 #define PIL_IN_RECORD_BYTES (PIL_N_INPUTS * PIL_REAL_BYTES)
+/** Bytes of the output kinds in the result header (one per output, padded to 4). */
+#define PIL_KINDS_BYTES ((((FW_CTRL_N_OUT_REALS + 1u) + 3u) / 4u) * 4u)
 /** Upper bound of one result record (the packed record has no padding). */
 #define PIL_OUT_RECORD_MAX ((uint32_t)(sizeof(fw_ctrl_out_t) + sizeof(fw_ctrl_state_t)))
 
@@ -72,16 +54,33 @@ void pil_hal_arm(uint32_t n_steps);
 /** @return true when the armed steps have all been recorded */
 bool pil_hal_done(void);
 /**
- * @brief Decode input record k of the buffer.
+ * @brief Decode input record k of the buffer (fw_ctrl_in_from_values).
  * @param[in]  k  record index
  * @param[out] in controller inputs
  */
 void pil_hal_input(uint32_t k, fw_ctrl_in_t *in);
 
+/**
+ * @brief Step an instance through the first n_steps input records of the buffer,
+ *        outside the control loop (the thread-mode stack probe). In its own file, so
+ *        never inlined: its frame, which holds the input and output structs, lies
+ *        between the caller and the steps.
+ * @param[in,out] instance controller instance
+ * @param[in]     n_steps  records to play, 0 .. PIL_CHUNK_STEPS
+ * @return the stack pointer at the calls of the step (the reference of its depth)
+ */
+uint32_t pil_hal_replay(fw_ctrl_t *instance, uint32_t n_steps);
+
 /* ---- pil_io.c: packing ---- */
 
 /** @return number of controller outputs (reals and status) */
 uint32_t pil_n_outputs(void);
+/**
+ * @brief Output kinds of the result header: 'f' per real output, 'u' for the status,
+ *        zero padding to a multiple of 4 bytes.
+ * @param[out] dst PIL_KINDS_BYTES bytes
+ */
+void pil_put_output_kinds(uint8_t *dst);
 /** @return number of state elements */
 uint32_t pil_n_state(void);
 /** @return number of parameter elements */

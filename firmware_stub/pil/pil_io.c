@@ -2,10 +2,10 @@
  * @file pil_io.c
  * @brief Packing of result records and parameters (little-endian, no padding).
  *
- * The element order is the declaration order of the reference model
- * (dynogen.controller.snpi_rbf: OUTPUTS, state_signals, param_signals), arrays
- * row-major, as the generated dynogen_ctrl_*_values functions give it; the host
- * checks the counts written in the result header.
+ * The element order is the declaration order of the reference model (the Model's
+ * outputs, state and parameter signals), arrays row-major, as the generated
+ * *_values functions of fw_model.h give it; the host checks the counts written in
+ * the result header.
  */
 #include <stdint.h>
 #include <string.h>
@@ -35,6 +35,26 @@ static uint32_t put_reals(uint8_t *dst, uint32_t pos, const fw_real_t *values, u
 uint32_t pil_n_outputs(void)
 {
     return FW_CTRL_N_OUT_REALS + 1u;
+}
+
+void pil_put_output_kinds(uint8_t *dst)
+{
+    uint32_t i;
+    for (i = 0u; i < PIL_KINDS_BYTES; i++)
+    {
+        if (i < FW_CTRL_N_OUT_REALS)
+        {
+            dst[i] = (uint8_t)'f';
+        }
+        else if (i == FW_CTRL_N_OUT_REALS)
+        {
+            dst[i] = (uint8_t)'u';
+        }
+        else
+        {
+            dst[i] = 0u;
+        }
+    }
 }
 
 uint32_t pil_n_state(void)

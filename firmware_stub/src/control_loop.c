@@ -1,6 +1,6 @@
 /**
  * @file control_loop.c
- * @brief The dyno speed control loop.
+ * @brief The dyno speed control loop, for the model of fw_model.h.
  *
  * The controller instance is owned by this file. It is written by the control
  * timer interrupt only (control_loop_tick) while the timer runs, and by
@@ -46,16 +46,14 @@ void control_loop_stop(void)
 
 void control_loop_tick(void)
 {
-    hal_reference_t ref;
+    fw_real_t values[FW_CTRL_N_IN];
     fw_ctrl_in_t in;
     fw_ctrl_out_t out;
 
-    hal_reference_read(&ref);
-    in.omega_ref = ref.omega_ref;
-    in.domega_ref = ref.domega_ref;
+    /* the inputs from the model link, in declaration order; the speed from the sensor */
+    hal_model_link_read(values);
+    fw_ctrl_in_from_values(values, &in);
     in.omega_meas = hal_speed_sensor_read();
-    in.fx_max = ref.fx_max;
-    in.enable = ref.enable;
     fw_ctrl_step(&control_instance, &in, &out);
     hal_torque_write(&out);
 }

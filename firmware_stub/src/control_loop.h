@@ -25,7 +25,8 @@ int32_t control_loop_start(void);
 /** Stop the control timer. */
 void control_loop_stop(void);
 
-/** One control sample: references and speed in, step, torque out (timer interrupt). */
+/** One control sample: model-link inputs and measured speed in, step, torque out
+ *  (timer interrupt). */
 void control_loop_tick(void);
 
 /** @return the controller instance (read-only; for the PIL recorder) */

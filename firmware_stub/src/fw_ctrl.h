@@ -1,40 +1,33 @@
 /**
  * @file fw_ctrl.h
- * @brief Precision selection: the firmware is written once against fw_* names and
- *        built for the f32 or the f64 generated controller (-DFW_PRECISION_F32 or
- *        -DFW_PRECISION_F64).
+ * @brief The controller the firmware is built for. The firmware is written once
+ *        against fw_ctrl_* names: fw_model.h (written by the Makefile from
+ *        fw_model.h.in for MODEL=<C prefix>) maps them onto one generated model, and
+ *        -DFW_PRECISION_F32 or -DFW_PRECISION_F64 selects the real type.
+ *
+ * The firmware runs a dyno speed controller: its inputs include the measured dyno
+ * speed omega_meas (from the speed sensor), its outputs torque_cmd and the status
+ * word, its parameters the sample time ts. Every other input comes from the
+ * real-time model link.
  */
 #ifndef FW_CTRL_H
 #define FW_CTRL_H
 
 #include <stdint.h>
 
+#include "dynogen_types.h"
+#include "fw_model.h"
+
 #if defined(FW_PRECISION_F32) && !defined(FW_PRECISION_F64)
 
-#include "dynogen_ctrl_f32.h"
 typedef float32_t fw_real_t;                       /**< real type of the controller */
-typedef dynogen_ctrl_f32_t fw_ctrl_t;              /**< controller instance */
-typedef dynogen_ctrl_in_f32_t fw_ctrl_in_t;
-typedef dynogen_ctrl_out_f32_t fw_ctrl_out_t;
-#define fw_ctrl_init dynogen_ctrl_init_f32
-#define fw_ctrl_reset dynogen_ctrl_reset_f32
-#define fw_ctrl_step dynogen_ctrl_step_f32
-#define FW_CTRL_DEFAULT_PARAMS dynogen_ctrl_default_params_f32
 #define FW_REAL_HALF (0.5f)
 #define FW_REAL_US_PER_S (1.0e6f)
 #define FW_REAL_PERIOD_MAX_US (500000.0f)
 
 #elif defined(FW_PRECISION_F64) && !defined(FW_PRECISION_F32)
 
-#include "dynogen_ctrl_f64.h"
 typedef float64_t fw_real_t;
-typedef dynogen_ctrl_f64_t fw_ctrl_t;
-typedef dynogen_ctrl_in_f64_t fw_ctrl_in_t;
-typedef dynogen_ctrl_out_f64_t fw_ctrl_out_t;
-#define fw_ctrl_init dynogen_ctrl_init_f64
-#define fw_ctrl_reset dynogen_ctrl_reset_f64
-#define fw_ctrl_step dynogen_ctrl_step_f64
-#define FW_CTRL_DEFAULT_PARAMS dynogen_ctrl_default_params_f64
 #define FW_REAL_HALF (0.5)
 #define FW_REAL_US_PER_S (1.0e6)
 #define FW_REAL_PERIOD_MAX_US (500000.0)

@@ -2,9 +2,10 @@
  * @file hal.h
  * @brief Hardware abstraction of the dyno speed-controller board.
  *
- * Three services: the dyno speed sensor, the references from the bench's real-time
- * model link (speed, acceleration, adhesion limit, enable), the torque command to the
- * dyno inverter, and the periodic control timer. The timer is SysTick on every
+ * Four services: the dyno speed sensor, the frame of the bench's real-time model link
+ * (every other controller input: reference speed and acceleration, adhesion limit,
+ * enable, and whatever more the model declares, e.g. a model load), the torque command
+ * to the dyno inverter, and the periodic control timer. The timer is SysTick on every
  * build (hal_systick.c); the sensor and actuator side is hal_stub.c in production
  * (register stand-ins) and pil/hal_pil.c in the processor-in-the-loop build (test
  * vectors in, outputs and state recorded).
@@ -25,15 +26,6 @@
 #define HAL_OK        (0)
 #define HAL_ERR_RANGE (-1)
 
-/** References received from the real-time model each control sample. */
-typedef struct
-{
-    fw_real_t omega_ref;    /**< reference dyno speed, rad/s */
-    fw_real_t domega_ref;   /**< reference acceleration, rad/s^2 */
-    fw_real_t fx_max;       /**< adhesion-limited tyre force, N */
-    fw_real_t enable;       /**< 1: control, 0: zero torque */
-} hal_reference_t;
-
 /** Initialise the sensor and actuator side; the torque command starts at zero. */
 void hal_init(void);
 
@@ -44,10 +36,13 @@ void hal_init(void);
 fw_real_t hal_speed_sensor_read(void);
 
 /**
- * @brief Read the references of this control sample.
- * @param[out] ref references
+ * @brief Read this control sample's frame of the real-time model link: one real per
+ *        controller input, in the inputs' declaration order (that of
+ *        fw_ctrl_in_from_values()). The measured speed is not part of the link: the
+ *        control loop takes omega_meas from hal_speed_sensor_read() instead.
+ * @param[out] values FW_CTRL_N_IN reals
  */
-void hal_reference_read(hal_reference_t *ref);
+void hal_model_link_read(fw_real_t values[FW_CTRL_N_IN]);
 
 /**
  * @brief Send the controller's output to the dyno inverter (torque_cmd) and the

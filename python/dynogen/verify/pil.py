@@ -1,9 +1,15 @@
-"""Processor-in-the-loop: the generated controller on an emulated Cortex-M, bit for bit.
+"""Processor-in-the-loop: a generated model on an emulated Cortex-M, bit for bit.
 
 `run_pil` builds the firmware stub (firmware_stub/, arm-none-eabi-gcc) in its PIL
-variant for a target and precision, plays a vector set through it under QEMU, and
-compares every output and state element of every step with the Python reference
-(`reference.run_reference`): the target must compute the host's bits (0 ULP).
+variant for a model (`dynogen.model.Model`; the firmware's `MODEL` make variable is
+its C prefix), a target and a precision, plays a vector set through it under QEMU, and
+compares every output and state element of every step with the Python reference of
+the same model: the target must compute the host's bits (0 ULP).
+
+The firmware runs dyno speed controllers (`firmware_check`): inputs with the measured
+speed omega_meas, outputs with torque_cmd and the uint32 status, the sample time ts
+among the parameters. Every registered speed-controller model qualifies; the vector
+file carries exactly the model's inputs, in declaration order.
 
 The firmware runs the production control path: the SysTick interrupt at the
 parameters' sample time calls the generated step through the HAL, whose PIL
@@ -23,6 +29,11 @@ Metrics (pil.json):
   whole control interrupt path (exception frame, handler, tick, step);
 - state RAM: sizeof of the instance, state and parameter structs on the target.
 
+The targets of issue 5 (`LIMITS`) apply to every model the firmware runs: each is a
+dyno speed controller in the same control slot of the same board, so the budget of one
+step is the same (instructions per step on the FPU-native configurations, controller
+.text, step stack, production warnings).
+
 `check_tools` names the Debian packages when the cross compiler, newlib or QEMU is
 missing.
 """
@@ -39,8 +50,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .reference import compare_results, controller_declarations, run_reference, step_labeler
-from .vectors import VectorSet, read_results, write_vectors
+from ..model import Model
+from .reference import compare_results, step_labeler
+from .vectors import FormatError, Results, VectorSet, read_results, real_dtype, write_vectors
 
 DEBIAN_PACKAGES = ("gcc-arm-none-eabi", "libnewlib-arm-none-eabi", "qemu-system-arm")
 
@@ -82,6 +94,110 @@ def repo_root() -> Path:
 
 def firmware_dir() -> Path:
     return repo_root() / "firmware_stub"
+
+
+def resolve_model(model: Model | str | None) -> Model:
+    """A Model from a Model, a registered name, or None (the registry's default);
+    registry.UnknownModel names the registered ones."""
+    from .. import registry
+    if isinstance(model, Model):
+        return model
+    return registry.get(model or registry.DEFAULT)
+
+
+#: what the firmware stub needs of a model (firmware_stub/src/fw_ctrl.h)
+FIRMWARE_INTERFACE = ("input omega_meas (the speed sensor)", "real output torque_cmd",
+                      "uint32 output status", "parameter ts (the control period)")
+
+
+def firmware_check(model: Model, params: dict) -> list[str]:
+    """What the model lacks of the firmware's speed-controller interface (empty: none)."""
+    iface = model.interface(params)
+    outs = {s.name: s for s in iface.outputs}
+    missing = []
+    if "omega_meas" not in {s.name for s in iface.inputs}:
+        missing.append(FIRMWARE_INTERFACE[0])
+    if "torque_cmd" not in outs or outs["torque_cmd"].ctype != "real" or outs["torque_cmd"].shape:
+        missing.append(FIRMWARE_INTERFACE[1])
+    uints = [s.name for s in iface.outputs if s.ctype == "uint32"]
+    if uints != ["status"] or outs["status"].shape:
+        missing.append(FIRMWARE_INTERFACE[2] + " (and no other uint32 output)")
+    if not any(s.name == "ts" and not s.shape for s in iface.params):
+        missing.append(FIRMWARE_INTERFACE[3])
+    return missing
+
+
+def model_sources(model: Model, precision: str) -> tuple[str, str, str]:
+    """(step source, parameter source, header) file names of the model's generated C,
+    as codegen.generate.file_names writes them."""
+    prefix, sfx = model.c_prefix, "_" + precision
+    return (f"{prefix}{sfx}.c", f"{prefix}_params{sfx}.c", f"{prefix}{sfx}.h")
+
+
+def controller_objects(model: Model, precision: str) -> tuple[str, str, str]:
+    """Object files of the controller in a firmware build (the code size counts these)."""
+    step_c, params_c, _ = model_sources(model, precision)
+    return (step_c[:-2] + ".o", params_c[:-2] + ".o", "dynogen_math.o")
+
+
+# ------------------------------------------------------------- model declarations, reference
+
+def declarations(model: Model, params: dict):
+    """(output names, output kinds, state element names, parameter element names) of the
+    model for the shapes in `params`; kinds 'f' real, 'u' uint32."""
+    from ..signals import element_names
+    iface = model.interface(params)
+    return (tuple(s.name for s in iface.outputs),
+            tuple("u" if s.ctype == "uint32" else "f" for s in iface.outputs),
+            tuple(element_names(iface.state)), tuple(element_names(iface.params)))
+
+
+def run_reference(model: Model, vectors: VectorSet, precision: str, params: dict) -> Results:
+    """Outputs and state per step of the model's Python reference over `vectors` (inputs
+    rounded to the precision; state reset at the start of every sequence)."""
+    from ..model import params_in
+    from ..ops import float_ops
+    from ..signals import flatten
+
+    ops = float_ops(precision)
+    p = params_in(params, ops)
+    iface = model.interface(params)
+    out_names, kinds, state_names, param_names = declarations(model, params)
+    real = real_dtype(precision)
+    data = vectors.as_precision(precision)
+    n_steps = data.shape[0]
+    cols = [(s.name, vectors.names.index(s.name)) for s in iface.inputs]
+    conv = float if precision == "f64" else np.float32
+    outputs = {name: np.zeros(n_steps, dtype=real if kind == "f" else np.dtype("<u4"))
+               for name, kind in zip(out_names, kinds)}
+    state_rows = np.zeros((n_steps, len(state_names)), dtype=real)
+    resets = vectors.reset_mask()
+    state = None
+    with np.errstate(all="ignore"):
+        for k in range(n_steps):
+            if resets[k] or state is None:
+                state = model.initial_state(p, ops)
+            row = data[k]
+            state, out = model.step(state, {name: conv(row[c]) for name, c in cols}, p, ops)
+            for name, kind in zip(out_names, kinds):
+                outputs[name][k] = int(out[name]) if kind == "u" else out[name]
+            state_rows[k] = flatten(iface.state, state)
+        flat_params = np.array([float(v) for v in flatten(iface.params, params)], dtype=real)
+    return Results(precision, out_names, kinds, state_names, outputs, state_rows,
+                   flat_params, param_names)
+
+
+def model_vectors(model: Model, vectors: VectorSet) -> VectorSet:
+    """The vector set with exactly the model's input columns, in declaration order
+    (columns reordered if needed); PilError when the columns are not the model's."""
+    names = tuple(s.name for s in model.inputs)
+    if tuple(vectors.names) == names:
+        return vectors
+    if sorted(vectors.names) != sorted(names):
+        raise PilError(f"the vectors have the columns {', '.join(vectors.names)}; model "
+                       f"{model.name} takes {', '.join(names)}")
+    idx = [vectors.names.index(n) for n in names]
+    return VectorSet(names, vectors.data[:, idx], list(vectors.sequences), vectors.seed)
 
 
 def default_c_dirs() -> tuple[Path, Path]:
@@ -137,31 +253,33 @@ class Build:
 
 def build_image(target: str, precision: str, variant: str, build_root: Path | None = None,
                 c_src: Path | None = None, gen_dir: Path | None = None,
-                fault_test: int = 0) -> Build:
-    """Build one firmware image with the firmware Makefile; PilError on failure."""
+                fault_test: int = 0, model: Model | str | None = None) -> Build:
+    """Build one firmware image of `model` (default: the registry's default model) with
+    the firmware Makefile (MODEL=<C prefix>); PilError on failure."""
     tgt = TARGETS[target]
+    model = resolve_model(model)
     c_src0, gen0 = default_c_dirs()
     c_src = Path(c_src or c_src0).resolve()
     gen_dir = Path(gen_dir or gen0).resolve()
     build_root = Path(build_root or firmware_dir() / "build").resolve()
-    for f in (gen_dir / f"dynogen_ctrl_{precision}.c", gen_dir / f"dynogen_ctrl_{precision}.h",
-              gen_dir / f"dynogen_ctrl_params_{precision}.c", c_src / "dynogen_math.c",
-              c_src / "dynogen_types.h"):
+    for f in [gen_dir / name for name in model_sources(model, precision)] + [
+            c_src / "dynogen_math.c", c_src / "dynogen_types.h"]:
         if not f.is_file():
             raise PilError(f"{f} is missing: generate the controller C first "
-                           f"(dynogen codegen --out {gen_dir})")
+                           f"(dynogen codegen --model {model.name} --out {gen_dir})")
     cmd = ["make", "--no-print-directory", f"-j{min(4, os.cpu_count() or 1)}",
-           "-C", str(firmware_dir()), "image",
+           "-C", str(firmware_dir()), "image", f"MODEL={model.c_prefix}",
            f"TARGET={tgt.name}", f"PRECISION={precision}", f"VARIANT={variant}",
            f"FAULT_TEST={fault_test}", f"BUILD={build_root}", f"C_SRC={c_src}",
            f"GEN_DIR={gen_dir}"]
     r = subprocess.run(cmd, capture_output=True, text=True)
     if r.returncode != 0:
         tail = "\n".join((r.stdout + r.stderr).strip().splitlines()[-25:])
-        raise PilError(f"firmware build failed ({target} {precision} {variant}):\n{tail}")
+        raise PilError(f"firmware build failed ({model.name}, {target} {precision} {variant}):"
+                       f"\n{tail}")
     suffix = f"-fault{fault_test}" if fault_test else ""
-    folder = build_root / f"{tgt.name}-{precision}-{variant}{suffix}"
-    name = f"dynogen-fw-{tgt.name}-{precision}-{variant}{suffix}"
+    folder = build_root / model.c_prefix / f"{tgt.name}-{precision}-{variant}{suffix}"
+    name = f"{model.c_prefix}-fw-{tgt.name}-{precision}-{variant}{suffix}"
     warnings = len(re.findall(r"\bwarning\b", r.stderr, flags=re.IGNORECASE))
     return Build(folder / f"{name}.elf", folder / f"{name}.map", folder, r.stderr, warnings)
 
@@ -227,13 +345,12 @@ def map_input_sections(map_file: Path) -> list[tuple[str, int, str]]:
     return out
 
 
-def code_size(map_file: Path, precision: str) -> dict:
+def code_size(map_file: Path, precision: str, model: Model | str | None = None) -> dict:
     """Sizes per section kind of the controller objects and of the library helpers."""
     controller = {k: 0 for k in _SECTION_KINDS}
     per_object: dict[str, dict[str, int]] = {}
     helpers: dict[str, int] = {}
-    ctrl_objs = (f"dynogen_ctrl_{precision}.o", f"dynogen_ctrl_params_{precision}.o",
-                 "dynogen_math.o")
+    ctrl_objs = controller_objects(resolve_model(model), precision)
     for section, size, obj in map_input_sections(map_file):
         kind = _kind(section)
         if kind is None or size == 0:
@@ -341,40 +458,52 @@ def _target(value, limit, applies=True, note=None) -> dict:
 def run_pil(target: str, precision: str | None, vectors: VectorSet, out_dir: Path,
             cfg=None, c_src: Path | None = None, gen_dir: Path | None = None,
             build_root: Path | None = None, timeout: float = 300.0,
-            log=None, enforce_targets: bool = False) -> dict:
-    """Build, run and compare; write pil.json and the run files into out_dir.
+            log=None, enforce_targets: bool = False, model: Model | str | None = None) -> dict:
+    """Build, run and compare one model on one target; write pil.json and the run files
+    into out_dir.
 
+    model: a Model or a registered name (default: the registry's default, snpi-rbf).
+    vectors: the model's inputs (columns reordered to the declaration order if needed).
     Returns the pil.json dict; `report["equivalent"]` is True when every output and state
     element is bit-identical to the reference, `report["targets_met"]` when every
     applicable target is met; `report["passed"]` requires equivalence, and the targets
     too when `enforce_targets` is set.
-    Raises ToolMissing / PilError when the run cannot be carried out.
+    Raises ToolMissing / PilError when the run cannot be carried out (registry.UnknownModel
+    for an unknown model name).
     """
     from ..config import load_config
-    from ..controller.snpi_rbf import params_from_config
 
     def say(msg):
         if log is not None:
             print(msg, file=log, flush=True)
 
+    model = resolve_model(model)
     if target not in TARGETS:
         raise PilError(f"unknown target {target!r}: expected one of {', '.join(TARGETS)}")
     tgt = TARGETS[target]
     precision = precision or tgt.default_precision
     if precision not in ("f32", "f64"):
         raise PilError(f"unknown precision {precision!r}: expected f32 or f64")
-    tools = check_tools()
+    if precision not in model.precisions:
+        raise PilError(f"model {model.name} is generated in {', '.join(model.precisions)} "
+                       f"only, not {precision}")
     cfg = cfg if cfg is not None else load_config()
-    params = params_from_config(cfg)
+    params = model.params_from_config(cfg)
+    missing = firmware_check(model, params)
+    if missing:
+        raise PilError(f"model {model.name} cannot run in the firmware stub, which runs dyno "
+                       f"speed controllers: it lacks the {'; the '.join(missing)}")
+    vectors = model_vectors(model, vectors)
+    tools = check_tools()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
 
-    say(f"building the firmware ({target}, {precision}) ...")
-    prod = build_image(target, precision, "production", build_root, c_src, gen_dir)
-    pil = build_image(target, precision, "pil", build_root, c_src, gen_dir)
+    say(f"building the firmware ({model.name}, {target}, {precision}) ...")
+    prod = build_image(target, precision, "production", build_root, c_src, gen_dir, model=model)
+    pil = build_image(target, precision, "pil", build_root, c_src, gen_dir, model=model)
     plugin = build_plugin(build_root)
     syms = symbols(pil.elf)
-    step_name = f"dynogen_ctrl_step_{precision}"
+    step_name = f"{model.c_prefix}_step_{precision}"
     for name in (step_name, "control_loop_tick"):
         if name not in syms:
             raise PilError(f"symbol {name} not found in {pil.elf}")
@@ -394,10 +523,12 @@ def run_pil(target: str, precision: str | None, vectors: VectorSet, out_dir: Pat
     shutil.copy2(pil.map, out_dir / pil.map.name)
 
     report = {
+        "model": {"name": model.name, "c_prefix": model.c_prefix, "role": model.role,
+                  "inputs": [s.name for s in model.inputs]},
         "target": target, "machine": tgt.machine, "precision": precision,
         "tools": tool_versions(tools),
         "vectors": {"steps": vectors.n_steps, "sequences": len(vectors.sequences),
-                    "seed": vectors.seed},
+                    "seed": vectors.seed, "columns": list(vectors.names)},
         "run": {"qemu_seconds": round(run.seconds, 2), "exit_status": run.returncode,
                 "timed_out": run.timed_out},
         "images": {"pil": pil.elf.name, "production": prod.elf.name},
@@ -418,17 +549,18 @@ def run_pil(target: str, precision: str | None, vectors: VectorSet, out_dir: Pat
         return finish(False, f"the PIL image exited with status {run.returncode} ({what}); "
                              f"console: {run.console.strip()[-800:]}")
 
-    outs, kinds, state_names, param_names = controller_declarations(params)
-    got = read_results(out_dir / "results.dgr", outs, state_names, param_names)
-    if tuple(got.output_kinds) != kinds:
-        return finish(False, f"output kinds {got.output_kinds} differ from the model's {kinds}")
-    say(f"running the Python reference ({precision}) ...")
-    ref = run_reference(vectors, precision, params=params)
+    try:
+        got = read_firmware_results(out_dir / "results.dgr", model, params)
+    except (OSError, FormatError) as exc:
+        return finish(False, f"the result file cannot be read with the declarations of "
+                             f"{model.name}: {exc}")
+    say(f"running the Python reference of {model.name} ({precision}) ...")
+    ref = run_reference(model, vectors, precision, params)
     cmp = compare_results(ref, got, step_labeler(vectors))
     if any("parameter values" in p for p in cmp.problems):
         cmp.problems.append("the image was built from C generated for another configuration: "
-                            "regenerate it (dynogen codegen --config ... --out DIR) and pass "
-                            "--c-dir DIR")
+                            f"regenerate it (dynogen codegen --model {model.name} --config ... "
+                            "--out DIR) and pass --c-dir DIR")
     report["equivalence"] = {
         "bit_identical": cmp.equal, "max_ulp": cmp.max_ulp, "problems": cmp.problems,
         "values_compared": sum(s.values for s in cmp.signals),
@@ -448,7 +580,7 @@ def run_pil(target: str, precision: str | None, vectors: VectorSet, out_dir: Pat
         report["instructions_per_step"]["per_sequence"] = _sequence_instruction_stats(vectors, counts)
         insn_max = int(counts.max())
 
-    sizes = code_size(prod.map, precision)
+    sizes = code_size(prod.map, precision, model)
     report["code_size"] = {
         "controller": sizes["controller"], "controller_objects": sizes["controller_objects"],
         "library_text": sizes["library_text"], "library_text_total": sizes["library_text_total"],
@@ -456,9 +588,8 @@ def run_pil(target: str, precision: str | None, vectors: VectorSet, out_dir: Pat
         "production_image": elf_size(prod.elf), "pil_image": elf_size(pil.elf),
     }
     su_prod = stack_usage(prod.folder)
-    su_ctrl = [r for r in su_prod if r["object"] in (f"dynogen_ctrl_{precision}.o",
-                                                      f"dynogen_ctrl_params_{precision}.o",
-                                                      "dynogen_math.o")]
+    objs = controller_objects(model, precision)
+    su_ctrl = [r for r in su_prod if r["object"] in objs]
     step_frame = next((r["bytes"] for r in su_ctrl if r["function"] == step_name), None)
     math_frames = [r["bytes"] for r in su_ctrl
                    if r["object"] == "dynogen_math.o" and r["function"].endswith(precision)]
@@ -504,9 +635,27 @@ def run_pil(target: str, precision: str | None, vectors: VectorSet, out_dir: Pat
     return finish(cmp.equal and (targets_met or not enforce_targets), problem)
 
 
+def read_firmware_results(path: Path, model: Model, params: dict) -> Results:
+    """Read the firmware's result file (no names block) with the model's declarations.
+
+    The firmware packs the real outputs in declaration order (the generated out_values
+    view), then the status; the result is returned in the model's declaration order.
+    FormatError when the counts or kinds differ from the model's."""
+    outs, kinds, state_names, param_names = declarations(model, params)
+    reals = [n for n, k in zip(outs, kinds) if k == "f"]
+    packed = tuple(reals) + ("status",)
+    got = read_results(path, packed, state_names, param_names)
+    if tuple(got.output_kinds) != ("f",) * len(reals) + ("u",):
+        raise FormatError(f"{path}: output kinds {''.join(got.output_kinds)}, the model "
+                          f"{model.name} packs {'f' * len(reals)}u")
+    return Results(got.precision, outs, kinds, got.state_names, got.outputs, got.state,
+                   got.params, got.param_names, got.metrics)
+
+
 def format_report(report: dict) -> str:
     """A few lines for the terminal."""
-    lines = [f"PIL {report['target']} ({report['machine']}) {report['precision']}: "
+    name = report.get("model", {}).get("name", "?")
+    lines = [f"PIL {name} on {report['target']} ({report['machine']}) {report['precision']}: "
              f"{report['vectors']['steps']} steps"]
     eq = report.get("equivalence")
     if eq:
