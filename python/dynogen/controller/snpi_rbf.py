@@ -175,10 +175,19 @@ def rbf_identify(s: dict, x: tuple, yout, p: dict, ops):
     return tuple(w_new), tuple(b_new), tuple(c_new), (tuple(dw), tuple(db), tuple(dc)), dydu
 
 
-def step(state: dict, inputs: dict, p: dict, ops) -> tuple[dict, dict]:
-    """One control sample: (state(k-1), inputs(k)) -> (state(k), outputs(k))."""
+def step(state: dict, inputs: dict, p: dict, ops, signals=INPUTS,
+         feedforward=None) -> tuple[dict, dict]:
+    """One control sample: (state(k-1), inputs(k)) -> (state(k), outputs(k)).
+
+    For variants (`snpi_rbf_ff`): `signals` are the inputs to validate (INPUTS and
+    more); `feedforward(u_in, state, p, ops)`, given the validated inputs and
+    state(k-1), returns (torque, state entries): the torque (N*m, same sign as
+    torque_cmd) is added to the PI output of (24) before the clamp to the band of (32)
+    and before the conditional-integration decision; the entries (the variant's own
+    state, declared by it) are stored, or held, with the rest of the state. Without it
+    (None) the operation sequence is the paper's controller alone."""
     s = state
-    valid, enabled, u_in = guard_inputs(inputs, p, ops)
+    valid, enabled, u_in = guard_inputs(inputs, p, ops, signals)
     run = ops.logic_and(valid, enabled)
 
     y = u_in["omega_meas"]
@@ -199,8 +208,15 @@ def step(state: dict, inputs: dict, p: dict, ops) -> tuple[dict, dict]:
     # PI output (24) inside the dyno and adhesion limits (32), conditional integration
     lo, hi, inertia_torque, adhesion_torque, lo_adh, hi_adh = torque_band(
         u_in["domega_ref"], u_in["fx_max"], p, ops)
-    xi = ops.where(windup(kp * e + ki * xi_next, e, lo, hi, ops), s["xi"], xi_next)
+    u_try = kp * e + ki * xi_next
+    u_ff, ff_state = None, {}
+    if feedforward is not None:             # structural: decided at trace time, not on values
+        u_ff, ff_state = feedforward(u_in, s, p, ops)
+        u_try = u_try + u_ff
+    xi = ops.where(windup(u_try, e, lo, hi, ops), s["xi"], xi_next)
     u_pi = kp * e + ki * xi
+    if u_ff is not None:
+        u_pi = u_pi + u_ff
     u = clamp(u_pi, lo, hi, ops)
 
     saturated, adhesion_limited = limit_flags(u_pi, lo, hi, lo_adh, hi_adh, p, ops)
@@ -215,6 +231,7 @@ def step(state: dict, inputs: dict, p: dict, ops) -> tuple[dict, dict]:
     new_state = ops.where_tree(run, {
         "kp": kp, "ki": ki, "xi": xi, "rbf_x": (u / p["rbf_torque_scale"], y_n, x[1]),
         "w": w, "w_change": dw, "b": b, "b_change": db, "c": c, "c_change": dc,
+        **ff_state,
     }, s)
     outputs = {
         "torque_cmd": ops.where(run, u, ops.const(0.0)),
