@@ -165,6 +165,9 @@ def _check_consistency(origin: str, c: BenchConfig) -> None:
     if ctl.torque_max > c.bench.dyno_torque_max:
         fail(f"controller.torque_max = {ctl.torque_max} exceeds bench.dyno_torque_max = "
              f"{c.bench.dyno_torque_max}")
+    if ctl.load_model_limit < ctl.torque_max:
+        fail(f"controller.load_model_limit = {ctl.load_model_limit} is below torque_max = "
+             f"{ctl.torque_max}: a load the dyno can emulate would be refused as a fault")
     ratio = ctl.sample_time / c.bench.plant_step
     if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
         fail(f"controller.sample_time = {ctl.sample_time} must be a whole multiple of "

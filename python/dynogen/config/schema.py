@@ -102,6 +102,9 @@ class Controller:
     omega_limit: float = spec("rad/s", 0.0, lo_open=True)
     domega_limit: float = spec("rad/s^2", 0.0, lo_open=True)
     fx_max_limit: float = spec("N", 0.0, lo_open=True)
+    load_ff_gain: float = spec("1", 0.0, 1.5)
+    load_ff_time_constant: float = spec("s", 0.0, 0.1)
+    load_model_limit: float = spec("N*m", 0.0, lo_open=True)
 
 
 @dataclass(frozen=True)
