@@ -16,6 +16,17 @@
  *    it proves from the graph that k is a non-NaN value in [-128, 0].
  * No libm, no type punning.
  *
+ * One exception, the square root: IEEE 754 requires it correctly rounded, so it gives
+ * the same bits on every conforming target (the reference model's math.sqrt, numpy's
+ * float32 sqrt). dynogen_sqrt_inline_* use gcc's and clang's __builtin_sqrt/_sqrtf
+ * (C99 sqrt/sqrtf of <math.h> with other compilers): compiled with -fno-math-errno
+ * (nothing reads errno) they are the instruction at every optimisation level (SQRTSD /
+ * SQRTSS on x86-64, VSQRT.F64 on the Cortex-M7, VSQRT.F32 on the M4F and M7) and no
+ * libm symbol is referenced. Without the flag the compilers add a call of the library
+ * function for a negative argument (to set errno), which the symbol gate reports.
+ * Binary64 on the single-precision M4F has no instruction: there the library's
+ * (correctly rounded) sqrt is called.
+ *
  * Each function is defined here once, `static inline` (the `_inline_` names): the
  * generated step calls these, so the compiler expands them in place and the step makes
  * no calls that clobber registers. dynogen_math.c gives the same functions external
@@ -25,6 +36,10 @@
 #define DYNOGEN_MATH_H
 
 #include "dynogen_types.h"
+
+#if !defined(__GNUC__)
+#include <math.h>
+#endif
 
 /**
  * @brief Exact power of two 2^k, binary64.
@@ -226,6 +241,34 @@ static inline float32_t dynogen_pow2i_nonpos_inline_f32(float32_t k)
     const uint32_t j = (uint32_t)(-k);                 /* exact: an integer in [0, 128] */
     const float32_t result = negative_power[j];
     return result;
+}
+
+/**
+ * @brief Correctly rounded square root, binary64 (C99 sqrt; see the file comment).
+ * @param[in] x  value; domain x >= 0 (NaN below)
+ * @return sqrt(x), correctly rounded
+ */
+static inline float64_t dynogen_sqrt_inline_f64(float64_t x)
+{
+#if defined(__GNUC__)
+    return __builtin_sqrt(x);
+#else
+    return sqrt(x);
+#endif
+}
+
+/**
+ * @brief Correctly rounded square root, binary32 (C99 sqrtf; see the file comment).
+ * @param[in] x  value; domain x >= 0 (NaN below)
+ * @return sqrt(x), correctly rounded
+ */
+static inline float32_t dynogen_sqrt_inline_f32(float32_t x)
+{
+#if defined(__GNUC__)
+    return __builtin_sqrtf(x);
+#else
+    return sqrtf(x);
+#endif
 }
 
 /*

@@ -100,6 +100,11 @@ class SXOps(FloatOps):
     def exp(self, x):
         return elementary.exp(x, self)
 
+    @staticmethod
+    def sqrt(x):
+        """casadi.sqrt: OP_SQRT, emitted as the C99 sqrt of dynogen_math.h's helper."""
+        return casadi.sqrt(x)
+
     def to_float(self, x) -> float:
         raise TypeError("a traced (symbolic) value has no float value")
 

@@ -108,7 +108,7 @@ def test_integer_output_is_computed_in_uint32():
 
 
 def test_unsupported_operations_are_refused_with_their_name():
-    for fn, name in ((casadi.sin, "OP_SIN"), (casadi.sqrt, "OP_SQRT"), (casadi.exp, "OP_EXP"),
+    for fn, name in ((casadi.sin, "OP_SIN"), (casadi.cos, "OP_COS"), (casadi.exp, "OP_EXP"),
                      (casadi.fabs, "OP_FABS")):
         tf = _traced(["x"], {"y": "real"}, lambda v, fn=fn: {"y": fn(v["x"])})
         with pytest.raises(emit.CodegenError, match=name):
@@ -116,6 +116,16 @@ def test_unsupported_operations_are_refused_with_their_name():
     tf = _traced(["x"], {"y": "real"}, lambda v: {"y": 3.0 ** v["x"]})
     with pytest.raises(emit.CodegenError, match="OP_POW"):
         emit.emit_function(tf, "f64")
+
+
+def test_sqrt_is_the_correctly_rounded_helper():
+    """OP_SQRT (IEEE 754 rounds it correctly, so it is the same everywhere) is emitted as
+    dynogen_math.h's sqrt helper, in both precisions."""
+    for precision in ("f64", "f32"):
+        tf = _traced(["x"], {"y": "real"}, lambda v: {"y": casadi.sqrt(v["x"])})
+        em = emit.emit_function(tf, precision)
+        assert any(f"dynogen_sqrt_inline_{precision}(" in line for line in em.lines)
+        assert em.op_counts == {"sqrt": 1} and em.helpers == [f"dynogen_sqrt_inline_{precision}"]
 
 
 def test_floor_is_refused_and_pow2_uses_the_portable_helper():

@@ -24,7 +24,7 @@ Key = tuple[int, int]
 
 @dataclass
 class Node:
-    op: str                      # input, const, bin, cmp, logic, not, neg, select, pow2i
+    op: str                      # input, const, bin, cmp, logic, not, neg, select, pow2i, sqrt
     args: tuple[int, ...] = ()
     sym: str = ""                # C operator for bin/cmp/logic
     value: float = 0.0           # const

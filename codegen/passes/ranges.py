@@ -81,6 +81,14 @@ def value_ranges(nodes: list[Node], roots, precision: str) -> dict[int, tuple[fl
             prods = [rnd(u * v) for u in a[0][:2] for v in a[1][:2]]
             rng = _TOP if any(math.isnan(v) for v in prods) else \
                 (min(prods), max(prods), a[0][2] or a[1][2])
+        elif node.op == "sqrt":              # monotonic, correctly rounded; NaN below 0
+            lo, hi, nan = a[0]
+            if lo >= 0.0:
+                rng = (rnd(math.sqrt(lo)), rnd(math.sqrt(hi)), nan)
+            elif hi >= 0.0:
+                rng = (-0.0, rnd(math.sqrt(hi)), True)
+            else:
+                rng = _TOP
         elif node.op == "bin" and node.sym == "/" and a[0][0] >= 0.0 and a[1][0] >= 0.0:
             rng = (0.0, math.inf, True)      # 0/0 and inf/inf are NaN
         else:

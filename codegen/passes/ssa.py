@@ -7,8 +7,9 @@ deterministic; operand order is kept as written, so NaN payloads are unchanged),
 the node of every output element. Each operation node keeps its instruction index and
 model-source origin.
 
-Only + - * /, comparisons, logic, IF_ELSE_ZERO and OP_POW with the constant base 2 are
-accepted; any other operation (it would need libm) is a `CodegenError` naming it.
+Only + - * /, comparisons, logic, IF_ELSE_ZERO, OP_POW with the constant base 2 and
+OP_SQRT (correctly rounded by IEEE 754, so the same everywhere) are accepted; any other
+operation (it would need libm) is a `CodegenError` naming it.
 """
 from __future__ import annotations
 
@@ -72,6 +73,8 @@ def to_ssa(tf: TracedFunction) -> SSA:
             node = Node("bin", (args[0], args[0]), sym="*")
         elif op == casadi.OP_TWICE:
             node = Node("bin", (args[0], args[0]), sym="+")
+        elif op == casadi.OP_SQRT:
+            node = Node("sqrt", args[:1])
         elif op == casadi.OP_IF_ELSE_ZERO:
             node = Node("iez", args[:2])
         elif op == casadi.OP_POW:
@@ -83,7 +86,7 @@ def to_ssa(tf: TracedFunction) -> SSA:
         else:
             raise CodegenError(f"unsupported operation {OP_NAMES.get(op, op)} at instruction {k}: "
                                "it would need libm (only + - * /, comparisons, logic, if_else, "
-                               "and 2**k are emitted)")
+                               "2**k and sqrt are emitted)")
         node.index = k
         node.origin = origin
         key = (node.op, node.sym, node.args)

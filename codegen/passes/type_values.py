@@ -38,7 +38,7 @@ def type_values(ssa: SSA, precision: str) -> None:
 
     n0 = len(nodes)
     for node in nodes[:n0]:
-        if node.op in ("bin", "neg", "pow2i", "cmp"):
+        if node.op in ("bin", "neg", "pow2i", "sqrt", "cmp"):
             node.args = tuple(as_kind(a, "real", node) for a in node.args)
         elif node.op in ("logic", "not"):
             node.args = tuple(as_kind(a, "bool", node) for a in node.args)

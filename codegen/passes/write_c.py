@@ -145,6 +145,11 @@ def write_body(nodes: list[Node], body: Body, clamp_free: set[int], events: list
         elif node.op == "select":
             expr = call({"real": "sel", "uint": "selu", "bool": "selc"}[node.kind], a)
             counts["select"] += 1
+        elif node.op == "sqrt":
+            helper = f"dynogen_sqrt_inline_{precision}"
+            helpers.add(helper)
+            expr = f"{helper}({a[0]})"
+            counts[node.op] += 1
         elif node.op == "pow2i":
             helper = f"dynogen_pow2i_inline_{precision}"
             if i in clamp_free:

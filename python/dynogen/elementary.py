@@ -109,3 +109,269 @@ def _reduced_exp(xc, k_: ExpConstants, ops):
     cr = r - t * poly
     y = c(1.0) - ((lo - (r * cr) / (c(2.0) - cr)) - hi)
     return y * ops.pow2i(k)
+
+
+# --------------------------------------------------------------------------------------
+# The plant needs more, each written here once from + - * /, comparisons and selects:
+#   round_int, floor   x to an integer by adding and subtracting 1.5 * 2^52 (1.5 * 2^23
+#                      in binary32), then one select (the encoder count, table indices);
+#   fmod_positive      x mod y of x >= 0, y > 0, exactly Python's x % y (the periodic
+#                      drive cycle);
+#   sin, cos, sincos   fdlibm's three-part Cody-Waite reduction by pi/2 (branch-free:
+#                      both refinements always made, their rounding errors kept in the
+#                      tail) and FreeBSD's kernels __kernel_sin and __kernel_cos on
+#                      [-pi/4, pi/4] with the reduction's tail; in
+#                      binary32 a two-part-plus-tail reduction and Cephes' single
+#                      precision polynomials, cos with FreeBSD's 1 - z/2 compensation;
+#                      the quadrant by selects;
+#   atan               fdlibm's (FreeBSD's s_atanf.c in binary32) five argument ranges,
+#                      chosen by selects before one division, and its odd polynomial;
+# sqrt is not here: IEEE 754 rounds it correctly, so `ops.sqrt` is the math library's
+# in Python and C99 sqrt (one instruction with -fno-math-errno) in the C. The measured
+# accuracy of each function is in tests/test_elementary_accuracy.py and README.
+
+
+# --------------------------------------------------------------------------------------
+# integers
+# --------------------------------------------------------------------------------------
+def round_int(x, ops):
+    """x rounded to the nearest integer (ties to even), for |x| <= 2^51 (binary64) or
+    2^22 (binary32): (x + S) - S with S = 1.5 * 2^52 (1.5 * 2^23), whose sum has the unit
+    as its last bit. NaN stays NaN."""
+    shift = ops.const(exp_constants(ops.precision).round_shift)
+    return (x + shift) - shift
+
+
+def floor(x, ops):
+    """The largest integer <= x, for |x| <= 2^51 (binary64) or 2^22 (binary32), exact:
+    the nearest integer, less one where it lies above x."""
+    r = round_int(x, ops)
+    return ops.where(x < r, r - ops.const(1.0), r)
+
+
+def fmod_positive(x, y, ops):
+    """x mod y for x >= 0 and y > 0, with x / y <= 2^51 (2^22): the same bits as Python's
+    x % y (an exact remainder). q = floor(x / y) is the true quotient or one off when
+    x / y rounds across an integer; x - q y is then exact (q y is exact while q has at
+    most 53 - (significant bits of y) bits, e.g. 45 for y = 195 s), and one select
+    each way puts the remainder into [0, y), exactly again (the result is
+    representable)."""
+    q = floor(x / y, ops)
+    r = x - q * y
+    r = ops.where(r < ops.const(0.0), r + y, r)
+    return ops.where(r < y, r, r - y)
+
+
+# --------------------------------------------------------------------------------------
+# sin, cos
+# --------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class TrigConstants:
+    x_max: float          # |x| up to this: the reduction's products by n are exact
+    round_shift: float    # see round_int
+    inv_pio2: float       # 2 / pi
+    pio2: tuple[float, ...]        # pi/2 in parts: binary64 (p1, p1t, p2, p2t, p3, p3t)
+    sin_poly: tuple[float, ...]
+    cos_poly: tuple[float, ...]
+
+
+#: fdlibm e_rem_pio2.c (pio2_1, pio2_1t, pio2_2, pio2_2t, pio2_3, pio2_3t: 33 + 33 + 33
+#: bits of pi/2 and their tails) and FreeBSD k_sin.c (S1..S6), k_cos.c (C1..C6)
+TRIG_F64 = TrigConstants(
+    x_max=1647099.0,                 # 2^20 * pi/2: n < 2^20, n * p1 exact (33 + 20 bits)
+    round_shift=6755399441055744.0,
+    inv_pio2=6.36619772367581382433e-01,
+    pio2=(1.57079632673412561417e+00, 6.07710050650619224932e-11,
+          6.07710050630396597660e-11, 2.02226624879595063154e-21,
+          2.02226624871116645580e-21, 8.47842766036889956997e-32),
+    sin_poly=(-1.66666666666666324348e-01, 8.33333333332248946124e-03,
+              -1.98412698298579493134e-04, 2.75573137070700676789e-06,
+              -2.50507602534068634195e-08, 1.58969099521155010221e-10),
+    cos_poly=(4.16666666666666019037e-02, -1.38888888888741095749e-03,
+              2.48015872894767294178e-05, -2.75573143513906633035e-07,
+              2.08757232129817482790e-09, -1.13596475577881948265e-11),
+)
+
+#: binary32: pi/2 = 1.5703125 (8 bits) + 4.837512969970703125e-4 (11 bits) + tail
+#: (Cephes' DP1..DP3 doubled), exact products for |n| < 2^13; Cephes sinf.c / cosf.c
+#: polynomials on [-pi/4, pi/4]
+TRIG_F32 = TrigConstants(
+    x_max=12867.0,                   # 2^13 * pi/2
+    round_shift=12582912.0,
+    inv_pio2=6.366197466850281e-01,
+    pio2=(1.5703125, 4.837512969970703125e-4, 7.549790126404332e-08),
+    sin_poly=(-1.6666654611e-1, 8.3321608736e-3, -1.9515295891e-4),
+    cos_poly=(4.166664568298827e-2, -1.388731625493765e-3, 2.443315711809948e-5),
+)
+
+
+def trig_constants(precision: str) -> TrigConstants:
+    return TRIG_F32 if precision == "f32" else TRIG_F64
+
+
+def _horner(t, coefficients, ops):
+    """c0 + t (c1 + t (c2 + ...))."""
+    poly = ops.const(coefficients[-1])
+    for coefficient in reversed(coefficients[:-1]):
+        poly = ops.const(coefficient) + t * poly
+    return poly
+
+
+def _reduce_pio2(x, k_: TrigConstants, ops):
+    """(n, y0, y1): x = n pi/2 + y0 + y1, |y0 + y1| <= pi/4 (and a little), y1 the tail."""
+    c = ops.const
+    n = round_int(x * c(k_.inv_pio2), ops)
+    if len(k_.pio2) == 6:
+        # fdlibm __ieee754_rem_pio2's medium case with its constants; both refinements
+        # always made (p1t = p2 + p2t is then not needed), the rounding error of each
+        # subtraction carried into the tail (Fast2Sum): good to about 150 bits
+        p1, _p1t, p2, p2t, p3, p3t = (c(v) for v in k_.pio2)
+        t = x - n * p1                        # exact: n p1 exact, x close to it
+        w = n * p2                            # exact
+        r = t - w
+        e = (t - r) - w                       # t - w = r + e
+        w = n * p3                            # exact
+        r2 = r - w
+        e = e + ((r - r2) - w)                # x - n (p1 + p2 + p3) = r2 + e
+        tail = n * p3t - e
+        y0 = r2 - tail
+        y1 = (r2 - y0) - tail
+        return n, y0, y1
+    p1, p2, p3 = (c(v) for v in k_.pio2)
+    y0 = ((x - n * p1) - n * p2) - n * p3
+    return n, y0, None
+
+
+def _kernel_sin(x, y, k_: TrigConstants, ops):
+    c = ops.const
+    z = x * x
+    if y is None:                             # binary32 (Cephes sinf); sin(-0) = -0
+        return ops.where(x == c(0.0), x, x + (x * z) * _horner(z, k_.sin_poly, ops))
+    s = k_.sin_poly                           # FreeBSD __kernel_sin(x, y, iy = 1)
+    w = z * z
+    r = c(s[1]) + z * (c(s[2]) + z * c(s[3])) + z * w * (c(s[4]) + z * c(s[5]))
+    v = z * x
+    return x - ((z * (c(0.5) * y - v * r) - y) - v * c(s[0]))
+
+
+def _kernel_cos(x, y, k_: TrigConstants, ops):
+    c = ops.const
+    z = x * x
+    hz = c(0.5) * z
+    w = c(1.0) - hz
+    if y is None:                             # binary32: Cephes cosf's polynomial
+        return w + (((c(1.0) - w) - hz) + (z * z) * _horner(z, k_.cos_poly, ops))
+    q = k_.cos_poly                           # FreeBSD __kernel_cos(x, y)
+    zz = z * z
+    r = z * (c(q[0]) + z * (c(q[1]) + z * c(q[2]))) + zz * zz * (c(q[3]) + z * (c(q[4]) + z * c(q[5])))
+    return w + (((c(1.0) - w) - hz) + (z * r - x * y))
+
+
+def sincos(x, ops):
+    """(sin x, cos x) from one reduction by pi/2; within 1 ULP for |x| <= x_max of
+    `trig_constants` (about 1.6e6 in binary64, 12867 in binary32; beyond, the result
+    is finite but loses accuracy). NaN and +-Inf give NaN."""
+    k_ = trig_constants(ops.precision)
+    c = ops.const
+    n, y0, y1 = _reduce_pio2(x, k_, ops)
+    s = _kernel_sin(y0, y1, k_, ops)
+    co = _kernel_cos(y0, y1, k_, ops)
+    m = n - c(4.0) * floor(n * c(0.25), ops)  # quadrant n mod 4 in {0, 1, 2, 3}, exact
+    odd = ops.logic_or(m == c(1.0), m == c(3.0))
+    sin_x = ops.where(odd, co, s)
+    cos_x = ops.where(odd, s, co)
+    sin_x = ops.where(m < c(2.0), sin_x, -sin_x)            # quadrants 2, 3
+    cos_x = ops.where(ops.logic_or(m == c(1.0), m == c(2.0)), -cos_x, cos_x)
+    return sin_x, cos_x
+
+
+def sin(x, ops):
+    """sin x (see `sincos`)."""
+    return sincos(x, ops)[0]
+
+
+def cos(x, ops):
+    """cos x (see `sincos`)."""
+    return sincos(x, ops)[1]
+
+
+# --------------------------------------------------------------------------------------
+# atan
+# --------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class AtanConstants:
+    atan_hi: tuple[float, ...]    # atan(0.5), atan(1), atan(1.5), atan(inf): high parts
+    atan_lo: tuple[float, ...]    # and low parts
+    odd: tuple[float, ...]        # aT[0], aT[2], ...: z (aT0 + w (aT2 + ...)), w = z^2
+    even: tuple[float, ...]       # aT[1], aT[3], ...: w (aT1 + w (aT3 + ...))
+
+
+#: fdlibm s_atan.c
+ATAN_F64 = AtanConstants(
+    atan_hi=(4.63647609000806093515e-01, 7.85398163397448278999e-01,
+             9.82793723247329054082e-01, 1.57079632679489655800e+00),
+    atan_lo=(2.26987774529616870924e-17, 3.06161699786838301793e-17,
+             1.39033110312309984516e-17, 6.12323399573676603587e-17),
+    odd=(3.33333333333329318027e-01, 1.42857142725034663711e-01,
+         9.09088713343650656196e-02, 6.66107313738753120669e-02,
+         4.97687799461593236017e-02, 1.62858201153657823623e-02),
+    even=(-1.99999999998764832476e-01, -1.11111104054623557880e-01,
+          -7.69187620504482999495e-02, -5.83357013379057348645e-02,
+          -3.65315727442169155270e-02),
+)
+
+#: FreeBSD s_atanf.c
+ATAN_F32 = AtanConstants(
+    atan_hi=(4.6364760399e-01, 7.8539812565e-01, 9.8279368877e-01, 1.5707962513e+00),
+    atan_lo=(5.0121582440e-09, 3.7748947079e-08, 3.4473217170e-08, 7.5497894159e-08),
+    odd=(3.3333328366e-01, 1.4253635705e-01, 6.1687607318e-02),
+    even=(-1.9999158382e-01, -1.0648017377e-01),
+)
+
+
+def atan_constants(precision: str) -> AtanConstants:
+    return ATAN_F32 if precision == "f32" else ATAN_F64
+
+
+def atan(x, ops):
+    """atan x in (-pi/2, pi/2), within 1 ULP; +-0 and NaN returned as they are.
+
+    On |x|, one of fdlibm's five reductions, chosen by selects of its numerator and
+    denominator before a single division (so no branch divides by zero):
+        |x| < 7/16: t = |x|;           < 11/16: (2|x| - 1) / (2 + |x|), atan(0.5) +
+        < 19/16:    (|x| - 1) / (|x| + 1), atan(1) +;   < 39/16: (|x| - 1.5) / (1 + 1.5|x|),
+        atan(1.5) +;   else -1 / |x|, atan(inf) +;
+    then atan(t) = hi - ((t (s1 + s2) - lo) - t) with fdlibm's odd polynomial (hi = lo = 0
+    in the first range, where this is t - t (s1 + s2)), and the sign of x."""
+    k_ = atan_constants(ops.precision)
+    c = ops.const
+    zero, one = c(0.0), c(1.0)
+    ax = ops.where(x < zero, -x, x)
+    r1 = c(0.4375) <= ax
+    r2 = c(0.6875) <= ax
+    r3 = c(1.1875) <= ax
+    r4 = c(2.4375) <= ax
+    num = ops.where(r4, c(-1.0),
+                    ops.where(r3, ax - c(1.5),
+                              ops.where(r2, ax - one,
+                                        ops.where(r1, c(2.0) * ax - one, ax))))
+    den = ops.where(r4, ax,
+                    ops.where(r3, one + c(1.5) * ax,
+                              ops.where(r2, ax + one,
+                                        ops.where(r1, c(2.0) + ax, one))))
+    hi = ops.where(r4, c(k_.atan_hi[3]),
+                   ops.where(r3, c(k_.atan_hi[2]),
+                             ops.where(r2, c(k_.atan_hi[1]),
+                                       ops.where(r1, c(k_.atan_hi[0]), zero))))
+    lo = ops.where(r4, c(k_.atan_lo[3]),
+                   ops.where(r3, c(k_.atan_lo[2]),
+                             ops.where(r2, c(k_.atan_lo[1]),
+                                       ops.where(r1, c(k_.atan_lo[0]), zero))))
+    t = num / den
+    z = t * t
+    w = z * z
+    s1 = z * _horner(w, k_.odd, ops)
+    s2 = w * _horner(w, k_.even, ops)
+    a = hi - ((t * (s1 + s2) - lo) - t)
+    signed = ops.where(x < zero, -a, a)
+    return ops.where(x == zero, x, signed)

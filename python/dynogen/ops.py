@@ -15,9 +15,14 @@ between number systems goes through the namespace:
 - `pow2i` (2**k for an integer-valued k): an exact function, backed in C by the
   portable helpers of `c_src/dynogen_math.h`;
 - `exp`, `exp_neg` (exp(-q) of a q >= 0): the portable exponential of
-  `dynogen.elementary`, built on the above.
-Divisions in the controller are by quantities kept away from zero, so Python's
-ZeroDivisionError can never differ from C's inf/NaN there.
+  `dynogen.elementary`, built on the above;
+- `sin`, `cos`, `sincos`, `atan`, `floor`: the portable functions of
+  `dynogen.elementary`, from + - * / and selects;
+- `sqrt`: IEEE 754's correctly rounded square root, the same in every library (Python's
+  math.sqrt, numpy's float32 sqrt, C99 sqrt/sqrtf; NaN below zero, where Python raises);
+- `fabs`: |x| by a select, +0.0 for both zeros (as C's fabs).
+Divisions in the models are by quantities kept away from zero (in every branch, since a
+select evaluates both), so Python's ZeroDivisionError can never differ from C's inf/NaN.
 """
 from __future__ import annotations
 
@@ -73,6 +78,35 @@ class FloatOps:
     def exp_neg(self, q):
         return elementary.exp_neg(q, self)
 
+    def sin(self, x):
+        return elementary.sin(x, self)
+
+    def cos(self, x):
+        return elementary.cos(x, self)
+
+    def sincos(self, x):
+        """(sin x, cos x) from one argument reduction."""
+        return elementary.sincos(x, self)
+
+    def atan(self, x):
+        return elementary.atan(x, self)
+
+    def floor(self, x):
+        """floor(x) as a real, for |x| <= 2^51 (binary32: 2^22)."""
+        return elementary.floor(x, self)
+
+    def fabs(self, x):
+        """|x|: 0 - x for x <= 0 (so -0.0 gives +0.0), else x (NaN kept as it is)."""
+        zero = self.const(0.0)
+        return self.where(x <= zero, zero - x, x)
+
+    @staticmethod
+    def sqrt(x):
+        """Correctly rounded square root; NaN for x < 0 (a NaN argument returned)."""
+        if x >= 0.0:
+            return math.sqrt(x)
+        return x if x != x else math.nan
+
     def to_float(self, x) -> float:
         return float(x)
 
@@ -88,6 +122,13 @@ class Float32Ops(FloatOps):
 
     def pow2i(self, k):
         return np.float32(math.ldexp(1.0, int(k)))
+
+    @staticmethod
+    def sqrt(x):
+        """Correctly rounded binary32 square root; NaN for x < 0 (a NaN argument returned)."""
+        if x >= 0.0:
+            return np.sqrt(x)
+        return x if x != x else np.float32(math.nan)
 
 
 FLOAT64 = FloatOps()
