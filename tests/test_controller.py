@@ -155,7 +155,7 @@ def test_controls_a_rigid_inertia_through_the_plant_agnostic_runner():
     errors = []
     for k in range(int(round(3.0 / dt))):
         ref = 100.0 * min(1.0, k * dt / 0.5)
-        out = run.step(ref, 0.0, omega, 3000.0)
+        out = run.step(omega_ref=ref, domega_ref=0.0, omega_meas=omega, fx_max=3000.0)
         omega += dt * (out["torque_cmd"] - 5.0) / j
         errors.append(ref - omega)
     last = errors[-int(round(0.5 / dt)):]
