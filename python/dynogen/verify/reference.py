@@ -1,11 +1,11 @@
-"""Run the Python reference over a vector set, and compare runs bit for bit.
+"""Run a model's Python reference over a vector set, and compare runs bit for bit.
 
-`run_reference(vectors, precision)` steps the controller's `step` with the float
+`run_reference(model, vectors, precision)` steps the model's `step` with the float
 namespace of the precision (`FLOAT64`: Python floats, the reference of the f64 C;
 `FLOAT32`: numpy.float32 op by op, the reference of the f32 C) and returns every
 output and every state element after each step as arrays (`vectors.Results`).
 The inputs are first rounded to the precision, exactly as a run of that precision
-reads them from a vector file.
+reads them from a vector file; the columns are taken by the model's input names.
 
 ULP distance (`ulp_distance`): each real is mapped to an ordered integer such that
 neighbouring representable values differ by one, with -0.0 and +0.0 two distinct
@@ -22,93 +22,105 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..model import Model, params_in
+from .layout import Layout
 from .vectors import Results, VectorSet, real_dtype
 
 #: distance reported when a NaN meets a non-NaN or a NaN with other bits
 NAN_MISMATCH = np.iinfo(np.uint64).max
 
 
+def _default_model() -> Model:
+    from .. import registry
+    return registry.get(registry.DEFAULT)
+
+
+def declarations(model: Model, params: dict | None = None, cfg=None):
+    """(output names, output kinds, state element names, parameter element names) of
+    `model` for the shapes in `params` (default: from cfg): what a result file without
+    a names block holds."""
+    lay = Layout.of(model, params, cfg)
+    return lay.output_names, lay.output_kinds, lay.state_elements, lay.param_elements
+
+
 def controller_declarations(params: dict):
-    """(output names, output kinds, state element names, parameter element names)
-    of the SNPI-RBF for the shapes in `params`."""
-    from ..signals import element_names
-    from ..controller.snpi_rbf import OUTPUTS, param_signals, state_signals
-
-    m, n = _shape_of(params)
-    outs = tuple(s.name for s in OUTPUTS)
-    kinds = tuple("u" if s.ctype == "uint32" else "f" for s in OUTPUTS)
-    return (outs, kinds, tuple(element_names(state_signals(m, n))),
-            tuple(element_names(param_signals(m, n))))
+    """Transitional: `declarations` of the registry's default model."""
+    return declarations(_default_model(), params)
 
 
-def _shape_of(params: dict) -> tuple[int, int]:
-    c = params["c_initial"]
-    return len(c), len(c[0])
-
-
-def flat_params(params: dict, precision: str) -> np.ndarray:
+def flat_params(model: Model, params: dict, precision: str) -> np.ndarray:
     """The parameters flattened in declaration order, rounded to the precision."""
     from ..signals import flatten
-    from ..controller.snpi_rbf import param_signals
 
-    m, n = _shape_of(params)
     with np.errstate(over="ignore"):
-        return np.array([float(v) for v in flatten(param_signals(m, n), params)],
+        return np.array([float(v) for v in flatten(model.interface(params).params, params)],
                         dtype=real_dtype(precision))
 
 
-def run_reference(vectors: VectorSet, precision: str = "f64", params: dict | None = None,
-                  cfg=None) -> Results:
-    """Outputs and state per step of the Python reference over `vectors`.
-
-    params: SI parameters as from `snpi_rbf.params_from_config` (default: from cfg,
-    default cfg: the shipped configuration). The state is reset to
-    `initial_state` at the start of every sequence.
-    """
-    from ..config import load_config
-    from ..signals import flatten
-    from ..controller.snpi_rbf import (OUTPUTS, initial_state, params_from_config, params_in,
-                                       state_signals, step)
+def initial_state_row(model: Model, params: dict, precision: str) -> np.ndarray:
+    """The state after init/reset, flattened, in the precision."""
     from ..ops import float_ops
+    from ..signals import flatten
 
     ops = float_ops(precision)
-    if params is None:
-        params = params_from_config(cfg if cfg is not None else load_config())
     p = params_in(params, ops)
-    m, n = _shape_of(params)
-    st_sig = state_signals(m, n)
-    out_names, kinds, state_names, param_names = controller_declarations(params)
+    return np.array(flatten(model.interface(params).state, model.initial_state(p, ops)),
+                    dtype=real_dtype(precision))
+
+
+def run_reference(model, vectors=None, precision: str = "f64", params: dict | None = None,
+                  cfg=None) -> Results:
+    """Outputs and state per step of the model's Python reference over `vectors`.
+
+    params: SI parameters as from `model.params_from_config` (default: from cfg,
+    default cfg: the shipped configuration). The state is reset to
+    `model.initial_state` at the start of every sequence.
+
+    Transitional: called as `run_reference(vectors, precision, ...)` it runs the
+    registry's default model.
+    """
+    from ..config import load_config
+    from ..ops import float_ops
+    from ..signals import flatten
+
+    if isinstance(model, VectorSet):              # run_reference(vectors, precision, ...)
+        if vectors is not None:
+            precision = vectors
+        model, vectors = _default_model(), model
+    ops = float_ops(precision)
+    if params is None:
+        params = model.params_from_config(cfg if cfg is not None else load_config())
+    lay = Layout.of(model, params)
+    p = params_in(params, ops)
+    st_sig = lay.iface.state
     data = vectors.as_precision(precision)
     n_steps = data.shape[0]
     real = real_dtype(precision)
     outputs = {name: np.zeros(n_steps, dtype=real if kind == "f" else np.dtype("<u4"))
-               for name, kind in zip(out_names, kinds)}
-    state_rows = np.zeros((n_steps, len(state_names)), dtype=real)
+               for name, kind in zip(lay.output_names, lay.output_kinds)}
+    state_rows = np.zeros((n_steps, len(lay.state_elements)), dtype=real)
     resets = vectors.reset_mask()
-    cols = [vectors.names.index(s) for s in ("omega_ref", "domega_ref", "omega_meas",
-                                              "fx_max", "enable")]
-    if precision == "f64":
-        def conv(v):
-            return float(v)
-    else:
-        def conv(v):
-            return np.float32(v)
+    missing = [n for n in lay.input_names if n not in vectors.names]
+    if missing:
+        raise ValueError(f"the vector set has no column for the input(s) {', '.join(missing)} "
+                         f"of {model.name}")
+    cols = [(name, vectors.names.index(name)) for name in lay.input_names]
+    conv = float if precision == "f64" else np.float32
+    u32 = [(s.name, s.ctype == "uint32") for s in lay.outputs]
     state = None
     with np.errstate(all="ignore"):
         for k in range(n_steps):
             if resets[k] or state is None:
-                state = initial_state(p, ops)
+                state = model.initial_state(p, ops)
             row = data[k]
-            inputs = {"omega_ref": conv(row[cols[0]]), "domega_ref": conv(row[cols[1]]),
-                      "omega_meas": conv(row[cols[2]]), "fx_max": conv(row[cols[3]]),
-                      "enable": conv(row[cols[4]])}
-            state, out = step(state, inputs, p, ops)
-            for sig in OUTPUTS:
-                v = out[sig.name]
-                outputs[sig.name][k] = int(v) if sig.ctype == "uint32" else v
+            inputs = {name: conv(row[i]) for name, i in cols}
+            state, out = model.step(state, inputs, p, ops)
+            for name, is_u32 in u32:
+                v = out[name]
+                outputs[name][k] = int(v) if is_u32 else v
             state_rows[k] = flatten(st_sig, state)
-    return Results(precision, out_names, kinds, state_names, outputs, state_rows,
-                   flat_params(params, precision), param_names)
+    return Results(precision, lay.output_names, lay.output_kinds, lay.state_elements, outputs,
+                   state_rows, flat_params(model, params, precision), lay.param_elements)
 
 
 # --------------------------------------------------------------------------- ULP

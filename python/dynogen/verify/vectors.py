@@ -1,27 +1,23 @@
-"""Test vectors for the controller and the binary files that carry vectors and results.
+"""Input vector sets of a model and the binary files that carry vectors and results.
 
 Two things live here, both reused by every back-to-back comparison (host C through
-cffi, Cortex-M through QEMU):
+cffi, sanitizer runs, Cortex-M through QEMU):
 
-1. `generate_vectors`: a deterministic (seeded) set of input sequences for the
-   controller's `step`, covering
-   - the operating ranges of the scenarios: closed-loop-like runs of a dyno
-     following DLC-, split-mu- and drive-cycle-like speed references (0 to about
-     1000 rad/s), with accelerations, load disturbances, adhesion limits
-     fx_max from 0 to about 3000 N and mu drops, speed-sensor quantisation;
-   - the boundaries of every decision in the step: |e| exactly at the tuning lock
-     threshold `lock_error` and one ulp either side (for f64 and for f32), gains
-     driven into their clamps, torque saturation at the dyno limit, the adhesion
-     limit active and inactive, `enable` at and around 0.5 and its range ends,
-     every input at and just beyond its valid range;
-   - bad values in each input: NaN (quiet, signalling, negative), +-Inf, +-0,
-     subnormals (f64 and f32), huge magnitudes, inserted into running sequences
-     so that state holding and recovery are exercised.
-   The controller has state, so the set is a list of sequences; the state is reset
-   (init values) at the start of each sequence.
+1. `generate_vectors(model, cfg, seed, scale)`: the deterministic (seeded) vector set
+   of a model, a list of input sequences (the state is reset at the start of each):
+   - a model that brings its own generator (`Model.vectors`) gets that;
+   - a model of role "speed-controller": closed-loop-like runs of a dyno against the
+     bench model with the model itself in the loop, the boundaries of the speed
+     controllers' decisions, bad values in every input, random operating points
+     (`speed_vectors`); the columns are the model's input names;
+   - any other model: a generic set drawn from the inputs' declared ranges
+     (`generic_vectors`): every range end and one ulp beyond it (binary64 and
+     binary32), NaN/Inf/+-0/subnormals inserted into running sequences, random
+     sequences inside the ranges and across them, resets.
+   Same (model, cfg, seed, scale): the same bits.
 
 2. Little-endian binary formats, written and read here, written and read by the
-   firmware (firmware_stub/pil/main_pil.c) and usable from C harnesses:
+   firmware (firmware_stub/pil/main_pil.c) and the C test programs:
 
    Vector file (``.dgv``)::
 
@@ -29,8 +25,8 @@ cffi, Cortex-M through QEMU):
        0       8     magic b"DYNGVEC\\0"
        8       4     u32 format version (1)
        12      4     u32 bytes per real: 4 (IEEE binary32) or 8 (IEEE binary64)
-       16      4     u32 K, signals per step (5 for the SNPI-RBF: omega_ref,
-                     domega_ref, omega_meas, fx_max, enable)
+       16      4     u32 K, signals per step (the model's inputs, in declaration order;
+                     5 for the SNPI-RBF: omega_ref, domega_ref, omega_meas, fx_max, enable)
        20      4     u32 N, steps in the file
        24      4     u32 S, sequences (state reset at the start of each)
        28      4     u32 data offset D from the start of the file (multiple of 8)
@@ -64,8 +60,8 @@ cffi, Cortex-M through QEMU):
                      (20-byte NUL-padded ASCII name, u32 value): run figures
                      (stack depths, sizes, ...)
 
-   The firmware writes L = 0; readers then take the names from the controller's
-   signal declarations (`dynogen.controller.snpi_rbf`).
+   The firmware and the C runners write L = 0; readers then take the names from the
+   model's signal declarations (`reference.declarations(model, params)`).
 """
 from __future__ import annotations
 
@@ -77,13 +73,21 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
+from ..controller.input_guard import SPEED_CONTROLLER_INPUTS
+from ..model import Model
+from .ieee import NAN_PATTERNS, exact_difference_pair  # noqa: F401  (re-exported)
+
 VECTOR_MAGIC = b"DYNGVEC\0"
 RESULT_MAGIC = b"DYNGRES\0"
 TRAILER_MAGIC = b"DYNGEND\0"
 FORMAT_VERSION = 1
 METRIC_NAME_BYTES = 20
 
-INPUT_NAMES = ("omega_ref", "domega_ref", "omega_meas", "fx_max", "enable")
+#: the inputs of the speed-controller role, in declaration order (the columns of the
+#: default model's vector set)
+INPUT_NAMES = tuple(s.name for s in SPEED_CONTROLLER_INPUTS)
+#: seed of the default vector sets
+SEED = 20241214
 
 
 class FormatError(ValueError):
@@ -362,357 +366,56 @@ def read_results(path: str | Path, output_names: Sequence[str] | None = None,
                    params, tuple(par_n or ()), metrics)
 
 
-# --------------------------------------------------------------------------- generator
-
-#: bit patterns of the NaNs used as bad inputs (IEEE binary64)
-NAN_PATTERNS = (
-    0x7FF8000000000000,   # default quiet NaN
-    0xFFF8000000000000,   # negative quiet NaN
-    0x7FF8000000000123,   # quiet NaN with payload
-    0x7FF4000000000000,   # signalling NaN (top payload bit survives the f32 conversion)
-    0x7FF0000000000001,   # signalling NaN, lowest payload
-)
 
 
-def _f64_from_bits(bits: int) -> float:
-    return float(np.array([bits], dtype="<u8").view("<f8")[0])
+# --------------------------------------------------------------------------- vector sets
+
+def parts_to_vectors(names: Sequence[str], parts: Sequence[tuple[str, np.ndarray]],
+                     seed: int | None) -> VectorSet:
+    """A VectorSet from (label, rows) parts whose columns are `names`."""
+    data = np.concatenate([np.asarray(rows, dtype=np.float64).reshape(-1, len(names))
+                           for _, rows in parts]).astype(np.float64)
+    return VectorSet(tuple(names), data, [(label, len(rows)) for label, rows in parts], seed)
 
 
-def _round(x: float, precision: str) -> float:
-    """x rounded to the precision, returned as a Python float."""
-    if precision == "f32":
-        with np.errstate(over="ignore"):
-            return float(np.float32(x))
-    return float(x)
+def _default_model() -> Model:
+    from .. import registry
+    return registry.get(registry.DEFAULT)
 
 
-def _next(x: float, toward: float, precision: str) -> float:
-    if precision == "f32":
-        return float(np.nextafter(np.float32(x), np.float32(toward)))
-    return math.nextafter(x, toward)
+def generate_vectors(model: Model | None = None, cfg=None, seed: int = SEED,
+                     scale: float = 1.0) -> VectorSet:
+    """The deterministic vector set of `model` for the bench configuration `cfg`
+    (default: the shipped one); see the module docstring for what it holds.
 
+    scale stretches the closed-loop and random sequences (the speed-controller set is
+    about 14,000 steps at 1.0; the boundary and bad-value points are always all
+    present). Same (model, cfg, seed, scale): the same bits.
 
-def _sub(a: float, b: float, precision: str) -> float:
-    if precision == "f32":
-        return float(np.float32(a) - np.float32(b))
-    return a - b
-
-
-def exact_difference_pair(y: float, e: float, precision: str, search: int = 64) -> float | None:
-    """A reference r (representable in the precision) with fl(r - y) == e exactly,
-    or None. y and e must be representable in the precision."""
-    r = _round(y + e, precision)
-    candidates = [r]
-    lo = hi = r
-    for _ in range(search):
-        lo = _next(lo, -math.inf, precision)
-        hi = _next(hi, math.inf, precision)
-        candidates += [lo, hi]
-    for c in candidates:
-        if _sub(c, y, precision) == e:
-            return c
-    return None
-
-
-def _bracket(y: float, e: float, precision: str) -> tuple[float, float]:
-    """References r_lo, r_hi next to each other with fl(r_lo - y) < e < fl(r_hi - y)
-    (or equal): the closest an error at speed y gets to e from either side."""
-    r = _round(y + e, precision)
-    while _sub(r, y, precision) > e:
-        r = _next(r, -math.inf, precision)
-    while _sub(r, y, precision) < e:
-        r = _next(r, math.inf, precision)
-    hi = r
-    lo = _next(r, -math.inf, precision)
-    return lo, hi
-
-
-@dataclass(frozen=True)
-class _Bench:
-    """The bench model of `dynogen.plant.bench`, used to make closed-loop-like sequences."""
-    plant: object             # dynogen.plant.params.PlantParams
-    ts: float
-    inertia: float            # DM + dyno rotor, kg*m^2
-    substeps: int
-    gear: float
-    radius: float
-    wheel_load: float         # N, static load of the driven wheel
-
-
-def _bench_of(cfg) -> _Bench:
-    from ..plant.params import plant_params
-    ts = cfg.controller.sample_time
-    return _Bench(
-        plant=plant_params(cfg),
-        ts=ts,
-        inertia=cfg.bench.dm_inertia + cfg.bench.dyno_inertia,
-        substeps=max(1, int(round(ts / cfg.bench.plant_step))),
-        gear=cfg.driveline.gear_ratio,
-        radius=cfg.vehicle.rolling_radius,
-        wheel_load=cfg.vehicle.mass * cfg.vehicle.gravity / 4.0,
-    )
-
-
-def _closed_loop(bench: _Bench, params: dict, omega_ref: np.ndarray, domega_ref: np.ndarray,
-                 fx_max: np.ndarray, load: np.ndarray, enable: np.ndarray,
-                 omega0: float) -> np.ndarray:
-    """Run the float reference controller against the bench model; return the
-    controller inputs seen each sample, (N, 5) in INPUT_NAMES order.
-
-    The drive motor supplies inertia * domega_ref + load (the load the dyno must
-    take); the bench (shaft, dyno torque lag, encoder) is `dynogen.plant.bench`.
+    Transitional: called as `generate_vectors(cfg, ...)` or without a model, it gives
+    the vector set of the registry's default model.
     """
-    from ..controller.snpi_rbf import initial_state, params_in, step
-    from ..ops import FLOAT64
-    from ..plant import bench as bench_model
-
-    ops = FLOAT64
-    pp = bench.plant
-    p = params_in(params, ops)
-    state = initial_state(p, ops)
-    n = omega_ref.size
-    rows = np.zeros((n, 5))
-    b = bench_model.initial_bench_state(omega0)
-    counts_prev = bench_model.encoder_count(b.theta_d, pp)
-    omega_meas = omega0
-    for k in range(n):
-        inputs = {"omega_ref": float(omega_ref[k]), "domega_ref": float(domega_ref[k]),
-                  "omega_meas": omega_meas, "fx_max": float(fx_max[k]),
-                  "enable": float(enable[k])}
-        rows[k] = [inputs[name] for name in INPUT_NAMES]
-        state, out = step(state, inputs, p, ops)
-        torque_dm = bench.inertia * float(domega_ref[k]) + float(load[k])
-        for _ in range(bench.substeps):
-            b = bench_model.bench_step(b, torque_dm, out["torque_cmd"], pp)
-        counts = bench_model.encoder_count(b.theta_d, pp)
-        omega_meas = bench_model.measured_speed(counts, counts_prev, pp)
-        counts_prev = counts
-    return rows
-
-
-def _smooth_profile(rng: np.random.Generator, n: int, ts: float, levels: Sequence[float],
-                    accel_max: float) -> tuple[np.ndarray, np.ndarray]:
-    """A speed reference through `levels` with accelerations up to accel_max; the
-    acceleration is the exact difference quotient of the speed."""
-    omega = np.empty(n)
-    w = levels[0]
-    targets = list(levels[1:]) or [levels[0]]
-    seg = max(1, n // len(targets))
-    for k in range(n):
-        target = targets[min(k // seg, len(targets) - 1)]
-        step_max = accel_max * ts
-        w = w + float(np.clip(target - w, -step_max, step_max))
-        omega[k] = w
-    domega = np.diff(omega, prepend=omega[0]) / ts
-    return omega, domega
-
-
-def _scenario_sequences(rng, bench: _Bench, params: dict, scale: float) -> list[tuple[str, np.ndarray]]:
-    """Closed-loop-like runs shaped after the three scenarios and a load-step test."""
-    ts = bench.ts
-    per_mps = bench.gear / bench.radius          # rad/s of the dyno per m/s of the vehicle
-    fz = bench.wheel_load
-    seqs = []
-
-    def length(base):
-        return max(20, int(base * scale))
-
-    # DLC: 20 km/h, lane-change wheel speed swings, mu 0.4, tyre load transfer
-    n = length(1200)
-    t = np.arange(n) * ts
-    v = 20.0 / 3.6
-    swing = 0.04 * np.sin(2 * np.pi * 0.5 * t) * (t > 0.1)
-    omega_ref = v * per_mps * (1.0 + swing)
-    domega = np.diff(omega_ref, prepend=omega_ref[0]) / ts
-    fx = 0.4 * fz * (1.0 + 0.3 * np.sin(2 * np.pi * 0.5 * t + 0.3))
-    load = -0.3 * fx * bench.radius / bench.gear * (1.0 + 0.2 * rng.standard_normal(n))
-    seqs.append(("dlc-like 20 km/h", _closed_loop(bench, params, omega_ref, domega, fx, load,
-                                                  np.ones(n), omega_ref[0])))
-
-    # split-mu: mu 0.4 -> 0.03 -> 0.4 with drive torque above the low adhesion (spin-up)
-    n = length(1200)
-    t = np.arange(n) * ts
-    omega_ref = np.full(n, v * per_mps)
-    mu = np.where((t > 0.2 * t[-1]) & (t < 0.6 * t[-1]), 0.03, 0.4)
-    fx = mu * fz
-    load = -np.minimum(0.2 * 0.4 * fz, fx * 1.5) * bench.radius / bench.gear
-    load += np.where(mu < 0.1, 8.0, 0.0)     # anti-slip lags: drive torque above the grip
-    seqs.append(("split-mu-like mu drop", _closed_loop(bench, params, omega_ref, np.zeros(n), fx,
-                                                       load, np.ones(n), omega_ref[0])))
-
-    # drive cycle: accelerations and decelerations up to motorway speed and back
-    n = length(2400)
-    levels = [0.0, 15 / 3.6 * per_mps, 0.0, 50 / 3.6 * per_mps, 120 / 3.6 * per_mps,
-              180 / 3.6 * per_mps, 90 / 3.6 * per_mps, 10.0]
-    accel = 3.0 * per_mps                     # 3 m/s^2 at the wheel
-    omega_ref, domega = _smooth_profile(rng, n, ts, levels, accel)
-    fx = np.clip(0.4 * fz + 600.0 * rng.standard_normal(n).cumsum() / np.sqrt(n), 0.0, 3000.0)
-    load = -(0.013 * 2100 * 9.81 / 4 + 0.5 * 1.2 * 0.316 * 2.22 / 4 * (omega_ref / per_mps) ** 2) \
-        * bench.radius / bench.gear
-    seqs.append(("drive-cycle-like 0-1000 rad/s",
-                 _closed_loop(bench, params, omega_ref, domega, fx, load, np.ones(n), 0.0)))
-
-    # load steps at fixed speeds: errors beyond the lock threshold, saturation, recovery
-    for w in (0.0, 300.0, 950.0):
-        n = length(500)
-        k = np.arange(n)
-        load = np.where((k // max(1, n // 5)) % 2 == 1, 120.0, -40.0)
-        fx = np.where(k < n // 2, 3000.0, 900.0)
-        seqs.append((f"load steps at {w:g} rad/s",
-                     _closed_loop(bench, params, np.full(n, w), np.zeros(n), fx, load,
-                                  np.ones(n), w)))
-    return seqs
-
-
-def _boundary_sequences(params: dict, scale: float) -> list[tuple[str, np.ndarray]]:
-    """Points at and around every decision of the step, one per sample, each after a
-    short settling run."""
-    seqs = []
-    fx_nominal = 2000.0
-
-    def seq(label, points, settle=(0.0, 0.0, 0.0, fx_nominal, 1.0), n_settle=8):
-        rows = [settle] * n_settle + list(points)
-        seqs.append((label, np.array(rows, dtype=float)))
-
-    # tuning lock: |e| exactly at lock_error, and one ulp either side, for each precision
-    for precision in ("f64", "f32"):
-        lock = _round(params["lock_error"], precision)
-        targets = [lock, _next(lock, math.inf, precision), _next(lock, -math.inf, precision)]
-        targets += [-x for x in targets]
-        points = []
-        for y in (0.0, 37.5, 111.8, 733.0):
-            y = _round(y, precision)
-            for e in targets:
-                r = exact_difference_pair(y, e, precision)
-                if r is not None:
-                    points.append((r, 0.0, y, fx_nominal, 1.0))
-                    points.append((y, 0.0, y, fx_nominal, 1.0))
-            if y != 0.0:
-                # no exact pair at this speed: the two references whose errors
-                # bracket +-lock_error most tightly
-                for sign in (1.0, -1.0):
-                    for r in _bracket(y, sign * lock, precision):
-                        points.append((r, 0.0, y, fx_nominal, 1.0))
-                        points.append((y, 0.0, y, fx_nominal, 1.0))
-        seq(f"lock threshold ({precision})", points, settle=(0.0, 0.0, 0.0, fx_nominal, 1.0))
-
-    # gains into their clamps: an error held just below the lock threshold (kp moves
-    # by eta e^2 dy/du per sample, ki by eta e dy/du xi). Held positive, both gains
-    # grow (kp into kp_max); then reversed, e and the integral xi have opposite signs
-    # and ki falls into ki_min. Operating points and lengths are those where the
-    # identified dy/du does so within the run.
-    lock = params["lock_error"]
-    for y, n_up, n_down in ((200.0, 1500, 600), (400.0, 1500, 600), (50.0, 1000, 0)):
-        pts = ([(y + 0.95 * lock, 0.0, y, fx_nominal, 1.0)] * n_up
-               + [(y - 0.95 * lock, 0.0, y, fx_nominal, 1.0)] * n_down)
-        seq(f"gain drift at {y:g} rad/s, e=+0.95*lock then -0.95*lock", pts, n_settle=0)
-
-    # torque saturation at the dyno limit (adhesion band wider than the dyno limit),
-    # adhesion limit active (narrow band) and inactive
-    lever = params["adhesion_lever"]
-    wide = 1.5 * params["torque_max"] / lever
-    pts = []
-    for e in (60.0, -60.0, 200.0, -200.0, 0.5, -0.5):
-        for fx in (wide, 10 * wide, 3000.0, 500.0, 50.0, 0.0):
-            for domega in (0.0, 2000.0, -2000.0):
-                pts.append((100.0 + e, domega, 100.0, fx, 1.0))
-    seq("saturation and adhesion band", pts, settle=(100.0, 0.0, 100.0, fx_nominal, 1.0))
-
-    # enable and the ends of every valid range
-    ol, dl, fl = params["omega_limit"], params["domega_limit"], params["fx_max_limit"]
-    pts = []
-    for en in (0.0, -0.0, 0.5, math.nextafter(0.5, 1.0), math.nextafter(0.5, 0.0), 1.0,
-               math.nextafter(1.0, 2.0), -5e-324, float(np.nextafter(np.float32(0.5), np.float32(1))),
-               float(np.nextafter(np.float32(1.0), np.float32(2)))):
-        pts.append((10.0, 0.0, 9.0, fx_nominal, en))
-    for lim, col in ((ol, 0), (dl, 1), (ol, 2), (fl, 3)):
-        for v in (lim, -lim, math.nextafter(lim, math.inf), -math.nextafter(lim, math.inf),
-                  float(np.nextafter(np.float32(lim), np.float32(math.inf))), 0.99 * lim):
-            row = [10.0, 0.0, 9.0, fx_nominal, 1.0]
-            row[col] = v
-            pts.append(tuple(row))
-            pts.append((10.0, 0.0, 9.0, fx_nominal, 1.0))
-    seq("enable and range limits", pts, settle=(10.0, 0.0, 9.0, fx_nominal, 1.0))
-    return seqs
-
-
-def _bad_values() -> list[float]:
-    f32_tiny = float(np.float32(1.0e-45))             # smallest f32 subnormal
-    vals = [_f64_from_bits(b) for b in NAN_PATTERNS]
-    vals += [math.inf, -math.inf, 0.0, -0.0,
-             5e-324, -5e-324, 2.2250738585072009e-308, -1.0e-310,   # f64 subnormals
-             f32_tiny, -f32_tiny, 1.0e-40, 1.1754942e-38,            # f32 subnormals
-             1.0e300, -1.0e300, 1.7976931348623157e308, 3.4028235e38,
-             3.5e38, -3.5e38, 1.0e38, 1.0e20, -1.0e20]
-    return vals
-
-
-def _bad_value_sequences(rng, params: dict, scale: float) -> list[tuple[str, np.ndarray]]:
-    """Every bad value in every input, inside a running sequence: state must be held
-    while the input is bad and the controller recover afterwards."""
-    seqs = []
-    bad = _bad_values()
-    for col, name in enumerate(INPUT_NAMES):
-        rows = []
-        w = 80.0 + 40.0 * col
-        for i, v in enumerate(bad):
-            for _ in range(3):                           # normal operation
-                rows.append([w + 0.3 * rng.standard_normal(), 5.0, w, 1500.0, 1.0])
-            row = [w + 0.3, 5.0, w, 1500.0, 1.0]
-            row[col] = v
-            rows.append(row)
-            if i % 4 == 0:                               # runs of bad values
-                rows.append(row)
-                rows.append(row)
-        rows += [[w, 0.0, w, 1500.0, 1.0]] * 5
-        seqs.append((f"bad values in {name}", np.array(rows)))
-    # several bad inputs at once
-    rows = []
-    for v in bad:
-        rows.append([v, v, v, v, v])
-        rows.append([50.0, 0.0, 49.0, 1000.0, 1.0])
-    seqs.append(("bad values in every input", np.array(rows)))
-    return seqs
-
-
-def _random_sequences(rng, params: dict, scale: float) -> list[tuple[str, np.ndarray]]:
-    """Independent random points over the operating ranges (state carried along)."""
-    n = max(50, int(800 * scale))
-    omega = rng.uniform(0.0, 1000.0, n)
-    e = rng.normal(0.0, 2.0 * params["lock_error"], n) * rng.choice([1.0, 10.0], n, p=[0.8, 0.2])
-    domega = rng.normal(0.0, 300.0, n) * rng.choice([1.0, 10.0], n, p=[0.9, 0.1])
-    fx = rng.uniform(0.0, 3000.0, n)
-    enable = rng.choice([1.0, 0.0], n, p=[0.95, 0.05])
-    rows = np.column_stack([omega + e, domega, omega, fx, enable])
-    seqs = [("random operating points", rows)]
-    # a slow random walk (states evolving smoothly, no plant)
-    n = max(50, int(800 * scale))
-    y = 200.0 + np.cumsum(rng.normal(0.0, 0.5, n))
-    r = y + rng.normal(0.0, 0.6 * params["lock_error"], n)
-    rows = np.column_stack([r, rng.normal(0.0, 20.0, n), y, np.full(n, 2500.0), np.ones(n)])
-    seqs.append(("random walk near the lock threshold", rows))
-    return seqs
-
-
-def generate_vectors(cfg=None, seed: int = 20241214, scale: float = 1.0) -> VectorSet:
-    """The deterministic vector set for the bench configuration `cfg` (default: the
-    shipped one). `scale` stretches the closed-loop and random sequences (1.0: about
-    14,000 steps; the boundary and bad-value points are always all present).
-    Same (cfg, seed, scale): the same bits."""
     from ..config import load_config
-    from ..controller.snpi_rbf import params_from_config
 
+    if not isinstance(model, Model):
+        if model is not None and cfg is None:        # generate_vectors(cfg, ...)
+            cfg = model
+        model = _default_model()
     if cfg is None:
         cfg = load_config()
     if not scale > 0.0:
         raise ValueError(f"scale {scale} must be positive")
-    params = params_from_config(cfg)
-    rng = np.random.default_rng(seed)
-    bench = _bench_of(cfg)
-    parts = []
-    parts += _scenario_sequences(rng, bench, params, scale)
-    parts += _boundary_sequences(params, scale)
-    parts += _bad_value_sequences(rng, params, scale)
-    parts += _random_sequences(rng, params, scale)
-    data = np.concatenate([rows for _, rows in parts]).astype(np.float64)
-    return VectorSet(INPUT_NAMES, data, [(label, len(rows)) for label, rows in parts], seed)
+    names = tuple(s.name for s in model.inputs)
+    if model.vectors is not None:
+        vs = model.vectors(cfg, seed, scale)
+        if not isinstance(vs, VectorSet) or tuple(vs.names) != names:
+            raise ValueError(f"model {model.name}: Model.vectors must return a VectorSet "
+                             f"with the columns {names}")
+        return vs
+    if model.role == "speed-controller":
+        from .speed_vectors import speed_controller_parts
+        parts = speed_controller_parts(model, cfg, seed, scale)
+    else:
+        from .generic_vectors import generic_parts
+        parts = generic_parts(model, cfg, seed, scale)
+    return parts_to_vectors(names, parts, seed)
