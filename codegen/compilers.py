@@ -1,4 +1,4 @@
-"""Compiler flags, quality gates and host builds of the controller C, in one place.
+"""Compiler flags, quality gates and host builds of the generated C, in one place.
 
 Used by the tests (tests/test_codegen_*.py), the benchmark and the verification and
 firmware work, so every build of the generated C uses the same flags:
@@ -8,8 +8,9 @@ firmware work, so every build of the generated C uses the same flags:
   (f64) with hard-float ABI;
 - `check_symbols`: no heap, stdio, exit or libm symbol referenced by the objects;
 - `run_misra`: cppcheck with its MISRA C:2012 addon and the project's rule-text file;
-- `build_shared` / `load_controller`: a host shared library of the generated C loaded
-  with cffi (ABI mode), its C structs declared from the controller's signal lists;
+- `build_shared` / `load_model`: a host shared library of a model's generated C loaded
+  with cffi (ABI mode); `cffi_cdef`, the one declaration of a generated API for cffi
+  (this ABI mode and the verification's API-mode extensions), from the model's signals;
 - `casadi_codegen`: CasADi's own C code generator on the same Function (tests only).
 A missing tool raises `ToolMissing`; callers must treat that as a failure.
 """
@@ -97,12 +98,31 @@ def _run(cmd: Sequence[str], cwd: Path | None = None) -> subprocess.CompletedPro
     return proc
 
 
+def _default_models() -> tuple:
+    from dynogen import registry
+    return (registry.get(registry.DEFAULT),)
+
+
+def model_sources(model, precisions: Iterable[str], generated_dir: Path = GENERATED) -> list[Path]:
+    """The generated C sources (step/init and default parameters) of one model."""
+    from .generate import file_names
+    return [generated_dir / name for p in precisions if p in model.precisions
+            for name in file_names(model, p)[1:]]
+
+
+def model_headers(model, precisions: Iterable[str], generated_dir: Path = GENERATED) -> list[Path]:
+    from .generate import file_names
+    return [generated_dir / file_names(model, p)[0] for p in precisions if p in model.precisions]
+
+
 def controller_sources(precisions: Iterable[str], generated_dir: Path = GENERATED,
-                       c_dir: Path = C_SRC) -> list[Path]:
-    """Hand-written and generated C sources of the controller for the precisions."""
+                       c_dir: Path = C_SRC, models: Sequence | None = None) -> list[Path]:
+    """Hand-written C sources and the generated C of `models` (default: the registry's
+    default model) for the precisions."""
+    precisions = tuple(precisions)
     out = [c_dir / name for name in HAND_WRITTEN_SOURCES]
-    for p in precisions:
-        out += [generated_dir / f"dynogen_ctrl_{p}.c", generated_dir / f"dynogen_ctrl_params_{p}.c"]
+    for model in (models if models is not None else _default_models()):
+        out += model_sources(model, precisions, generated_dir)
     return out
 
 
@@ -167,10 +187,13 @@ def check_symbols(target: Target, objects: Sequence[Path]) -> list[str]:
     return problems
 
 
-def api_symbols(precision: str) -> list[str]:
-    sfx = "_" + precision
-    return [f"dynogen_ctrl_init{sfx}", f"dynogen_ctrl_reset{sfx}", f"dynogen_ctrl_step{sfx}",
-            f"dynogen_ctrl_default_params{sfx}"]
+def api_symbols(model, precision: str) -> list[str]:
+    """The symbols of a model's generated API in one precision."""
+    sfx, prefix = "_" + precision, model.c_prefix
+    return [f"{prefix}_init{sfx}", f"{prefix}_reset{sfx}", f"{prefix}_step{sfx}",
+            f"{prefix}_default_params{sfx}", f"{prefix}_state_values{sfx}",
+            f"{prefix}_params_values{sfx}", f"{prefix}_out_values{sfx}",
+            f"{prefix}_in_from_values{sfx}"]
 
 
 def check_linked(target: Target, objects: Sequence[Path], roots: Sequence[str],
@@ -297,47 +320,40 @@ def build_shared(sources: Sequence[Path], out: Path, includes: Sequence[str] = (
     return out
 
 
-def cffi_cdef(precision: str, inputs, outputs, state, params) -> str:
-    """cffi declarations of the generated API, built from the signal lists."""
+def _cdef_field(sig, real: str) -> str:
+    ctype = "uint32_t" if sig.ctype == "uint32" else real
+    return f"{ctype} {sig.name}{''.join(f'[{n}]' for n in sig.shape)};"
+
+
+def cffi_cdef(model, iface, precision: str, abi: bool = False) -> str:
+    """cffi declarations of a model's generated API in one precision, written from its
+    resolved signals (`Model.interface(params)`) with templates in cffi_templates/.
+
+    abi: for cffi's ABI mode (dlopen), which reads the const default parameters as a
+    variable; API mode (a compiled extension) declares them const and checks every
+    struct against the generated header at compile time."""
+    import jinja2
+    from importlib import resources
+
     real = {"f64": "double", "f32": "float"}[precision]
-    sfx = "_" + precision
-
-    def fields(sigs):
-        out = []
-        for s in sigs:
-            ctype = "uint32_t" if s.ctype == "uint32" else real
-            out.append(f"    {ctype} {s.name}{''.join(f'[{n}]' for n in s.shape)};")
-        return "\n".join(out)
-
-    return f"""
-typedef struct {{
-{fields(params)}
-}} dynogen_ctrl_params{sfx}_t;
-typedef struct {{
-{fields(state)}
-}} dynogen_ctrl_state{sfx}_t;
-typedef struct {{ dynogen_ctrl_params{sfx}_t params; dynogen_ctrl_state{sfx}_t state; }} dynogen_ctrl{sfx}_t;
-typedef struct {{
-{fields(inputs)}
-}} dynogen_ctrl_in{sfx}_t;
-typedef struct {{
-{fields(outputs)}
-}} dynogen_ctrl_out{sfx}_t;
-void dynogen_ctrl_init{sfx}(dynogen_ctrl{sfx}_t *S, const dynogen_ctrl_params{sfx}_t *P);
-void dynogen_ctrl_reset{sfx}(dynogen_ctrl{sfx}_t *S);
-void dynogen_ctrl_step{sfx}(dynogen_ctrl{sfx}_t *S, const dynogen_ctrl_in{sfx}_t *in, dynogen_ctrl_out{sfx}_t *out);
-extern dynogen_ctrl_params{sfx}_t dynogen_ctrl_default_params{sfx};  /* const in C; cffi ABI mode reads it as a variable */
-void dynogen_ctrl_state_values{sfx}(const dynogen_ctrl_state{sfx}_t *src, {real} *values);
-void dynogen_ctrl_params_values{sfx}(const dynogen_ctrl_params{sfx}_t *src, {real} *values);
-void dynogen_ctrl_out_values{sfx}(const dynogen_ctrl_out{sfx}_t *src, {real} *values);
-"""
+    text = resources.files("dynogen.codegen").joinpath("cffi_templates", "api.cdef.j2") \
+        .read_text("utf-8")
+    env = jinja2.Environment(undefined=jinja2.StrictUndefined, trim_blocks=True,
+                             lstrip_blocks=True, keep_trailing_newline=True, autoescape=False)
+    return env.from_string(text).render(
+        prefix=model.c_prefix, sfx="_" + precision, real=real, abi=abi,
+        params=[_cdef_field(s, real) for s in iface.params],
+        state=[_cdef_field(s, real) for s in iface.state],
+        inputs=[_cdef_field(s, real) for s in iface.inputs],
+        outputs=[_cdef_field(s, real) for s in iface.outputs])
 
 
-def load_controller(precision: str, lib_path: Path, inputs, outputs, state, params):
-    """(ffi, lib) of a shared library built from the generated C of one precision."""
+def load_model(model, iface, precision: str, lib_path: Path):
+    """(ffi, lib) of a shared library built from a model's generated C of one precision
+    (cffi ABI mode)."""
     import cffi
     ffi = cffi.FFI()
-    ffi.cdef(cffi_cdef(precision, inputs, outputs, state, params))
+    ffi.cdef(cffi_cdef(model, iface, precision, abi=True))
     return ffi, ffi.dlopen(str(lib_path))
 
 

@@ -1,11 +1,14 @@
-"""Host harnesses: the generated C and CasADi's own C, built as shared libraries and
+"""Host harnesses: a model's generated C and CasADi's own C, built as shared libraries and
 called through cffi with flat lists in the signal order of the traced Function.
 
-    ctl = GeneratedController.build("f64", generated_dir, build_dir, m, n)
+    ctl = GeneratedController.build(model, "f64", generated_dir, build_dir, iface)
     next_state_and_outputs = ctl.step(state_flat, inputs_flat, params_flat)
 
     cas = CasadiC.build(traced.step.function, "f64", build_dir)
     next_state, outputs = cas.eval([state_flat, inputs_flat, params_flat])
+
+`iface` is the model's `Interface` for the configuration (`Model.interface(params)`);
+the cffi declarations are `compilers.cffi_cdef`'s, the same as the verification's.
 """
 from __future__ import annotations
 
@@ -47,35 +50,37 @@ def _get(struct, signals) -> list:
 
 
 class GeneratedController:
-    """The emitted controller C of one precision, loaded with cffi (ABI mode)."""
+    """A model's emitted C of one precision, loaded with cffi (ABI mode)."""
 
-    def __init__(self, precision: str, ffi, lib, m: int, n: int):
-        from dynogen.controller import snpi_rbf
-        self.precision, self.ffi, self.lib = precision, ffi, lib
-        self.state_sig = snpi_rbf.state_signals(m, n)
-        self.param_sig = snpi_rbf.param_signals(m, n)
-        self.in_sig, self.out_sig = snpi_rbf.INPUTS, snpi_rbf.OUTPUTS
-        sfx = "_" + precision
-        self._inst = ffi.new(f"dynogen_ctrl{sfx}_t *")
-        self._in = ffi.new(f"dynogen_ctrl_in{sfx}_t *")
-        self._out = ffi.new(f"dynogen_ctrl_out{sfx}_t *")
-        self._step = getattr(lib, f"dynogen_ctrl_step{sfx}")
-        self._init = getattr(lib, f"dynogen_ctrl_init{sfx}")
-        self._reset = getattr(lib, f"dynogen_ctrl_reset{sfx}")
-        self.default_params = getattr(lib, f"dynogen_ctrl_default_params{sfx}")
+    def __init__(self, model, precision: str, ffi, lib, iface):
+        self.model, self.precision, self.ffi, self.lib = model, precision, ffi, lib
+        self.iface = iface
+        self.state_sig, self.param_sig = iface.state, iface.params
+        self.in_sig, self.out_sig = iface.inputs, iface.outputs
+        sfx, prefix = "_" + precision, model.c_prefix
+        self._inst = ffi.new(f"{prefix}{sfx}_t *")
+        self._in = ffi.new(f"{prefix}_in{sfx}_t *")
+        self._out = ffi.new(f"{prefix}_out{sfx}_t *")
+        self._step = getattr(lib, f"{prefix}_step{sfx}")
+        self._init = getattr(lib, f"{prefix}_init{sfx}")
+        self._reset = getattr(lib, f"{prefix}_reset{sfx}")
+        self.default_params = getattr(lib, f"{prefix}_default_params{sfx}")
         self.init()
 
+    def fn(self, name: str):
+        """The generated function `<prefix>_<name>_<precision>`."""
+        return getattr(self.lib, f"{self.model.c_prefix}_{name}_{self.precision}")
+
     @classmethod
-    def build(cls, precision: str, generated_dir: Path, build_dir: Path, m: int, n: int,
+    def build(cls, model, precision: str, generated_dir: Path, build_dir: Path, iface,
               cc: str = "gcc") -> "GeneratedController":
-        from dynogen.controller import snpi_rbf
-        sources = compilers.controller_sources((precision,), generated_dir)
-        lib_path = compilers.build_shared(sources, build_dir / f"libdynogen_ctrl_{precision}.so",
-                                          compilers.include_flags(generated_dir), cc=cc)
-        ffi, lib = compilers.load_controller(precision, lib_path, snpi_rbf.INPUTS, snpi_rbf.OUTPUTS,
-                                             snpi_rbf.state_signals(m, n),
-                                             snpi_rbf.param_signals(m, n))
-        return cls(precision, ffi, lib, m, n)
+        sources = [compilers.C_SRC / n for n in compilers.HAND_WRITTEN_SOURCES] + \
+            compilers.model_sources(model, (precision,), generated_dir)
+        lib_path = compilers.build_shared(
+            sources, build_dir / f"lib{model.c_prefix}_{precision}.so",
+            compilers.include_flags(generated_dir), cc=cc)
+        ffi, lib = compilers.load_model(model, iface, precision, lib_path)
+        return cls(model, precision, ffi, lib, iface)
 
     def params_flat(self) -> list:
         return _get(self.default_params, self.param_sig)
@@ -85,7 +90,7 @@ class GeneratedController:
         if params_flat is None:
             self._init(self._inst, self.ffi.addressof(self.default_params))
         else:
-            p = self.ffi.new(f"dynogen_ctrl_params_{self.precision}_t *")
+            p = self.ffi.new(f"{self.model.c_prefix}_params_{self.precision}_t *")
             _set(p, self.param_sig, params_flat)
             self._init(self._inst, p)
         return _get(self._inst.state, self.state_sig)

@@ -1,6 +1,6 @@
-"""Reference evaluations and bit comparisons for checking generated code.
+"""Reference evaluations and bit comparisons for checking a model's generated code.
 
-- `reference_step(...)`: the controller step on the float reference (`dynogen.ops`),
+- `reference_step(model, ...)`: the model's step on the float reference (`dynogen.ops`),
   flattened in the signal order of the generated C (next state, then outputs);
 - `BlendOps` / `Blend32Ops`: the same floats, but `where(c, a, b)` computed the way
   CasADi's if_else is, IF_ELSE_ZERO(c, a) + IF_ELSE_ZERO(!c, b) (which turns a selected
@@ -9,7 +9,8 @@
   Where the two references differ (always a signed zero), CasADi and our C may differ;
   nowhere else;
 - `bits`, `compare`: bit patterns and element-wise comparison with that exception;
-- `test_vectors`: random and edge-case states and inputs for the shipped parameters.
+- `test_vectors(model, ...)`: edge-case and random (state, inputs) pairs from the
+  model's declarations (initial state, input ranges), plus cases a test adds.
 """
 from __future__ import annotations
 
@@ -17,10 +18,11 @@ import math
 import random
 import struct
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
-from dynogen.controller import snpi_rbf
+from dynogen.model import input_ranges, params_in
 from dynogen.signals import flatten, unflatten
 from dynogen.ops import FloatOps, Float32Ops, float_ops
 
@@ -64,20 +66,14 @@ def bits(x, precision: str) -> int:
     return struct.unpack("<Q", struct.pack("<d", float(x)))[0]
 
 
-def signals(m: int, n: int):
-    return (snpi_rbf.state_signals(m, n), snpi_rbf.INPUTS, snpi_rbf.OUTPUTS,
-            snpi_rbf.param_signals(m, n))
-
-
-def reference_step(state_flat, inputs_flat, params: dict, m: int, n: int, ops) -> list:
+def reference_step(model, state_flat, inputs_flat, params: dict, ops) -> list:
     """(next state + outputs) flattened, from flat state and inputs; params as a dict."""
-    st_sig, in_sig, out_sig, _ = signals(m, n)
+    iface = model.interface(params)
     c = ops.const
-    state = unflatten(st_sig, [c(v) for v in state_flat])
-    inputs = unflatten(in_sig, [c(v) for v in inputs_flat])
-    p = snpi_rbf.params_in(params, ops)
-    new_state, outputs = snpi_rbf.step(state, inputs, p, ops)
-    return flatten(st_sig, new_state) + flatten(out_sig, outputs)
+    state = unflatten(iface.state, [c(v) for v in state_flat])
+    inputs = unflatten(iface.inputs, [c(v) for v in inputs_flat])
+    new_state, outputs = model.step(state, inputs, params_in(params, ops), ops)
+    return flatten(iface.state, new_state) + flatten(iface.outputs, outputs)
 
 
 @dataclass
@@ -120,94 +116,55 @@ def zero_sign_mask(plain, blend, precision: str) -> list[bool]:
 # --------------------------------------------------------------------------------------
 # test vectors
 # --------------------------------------------------------------------------------------
-def test_vectors(params: dict, m: int, n: int, count: int, seed: int = 1,
-                 precision: str = "f64") -> list[tuple[list, list]]:
-    """(state, inputs) flat lists: edge cases first, then random ones."""
+#: extra cases of a test: (params, rng, initial state dict, a random input dict,
+#: state_random(scale) -> flat state, the model's Interface) -> list of (flat state, input dict)
+Extra = Callable[..., list]
+
+
+def _draw(lo: float, hi: float, rng: random.Random) -> float:
+    if math.isfinite(lo) and math.isfinite(hi):
+        return rng.uniform(lo, hi)
+    a = lo if math.isfinite(lo) else (hi - 1e3 if math.isfinite(hi) else -1e3)
+    b = hi if math.isfinite(hi) else a + 2e3
+    return rng.uniform(a, b)
+
+
+def test_vectors(model, params: dict, count: int, seed: int = 1, precision: str = "f64",
+                 extra: Extra | None = None) -> list[tuple[list, list]]:
+    """(state, inputs) flat lists: edge cases first (every input NaN, +-Inf, +-0, at each
+    end of its declared range and one ulp beyond, signed zeros together), then the
+    test's own cases (`extra`), then random ones (states scattered around the initial
+    state, inputs drawn over their ranges)."""
     rng = random.Random(seed)
-    st_sig, in_sig, _, _ = signals(m, n)
-    init = flatten(st_sig, snpi_rbf.initial_state(params, float_ops("f64")))
-    names = ("omega_ref", "domega_ref", "omega_meas", "fx_max", "enable")
-    wl, dl, fl = params["omega_limit"], params["domega_limit"], params["fx_max_limit"]
-    lock = params["lock_error"]
-    lever, jem = params["adhesion_lever"], params["j_emulated"]
+    iface = model.interface(params)
+    names = [s.name for s in iface.inputs]
+    ranges = input_ranges(model, params)
+    ops = float_ops("f64")
+    init_dict = model.initial_state(params_in(params, ops), ops)
+    init = flatten(iface.state, init_dict)
     nan, inf = math.nan, math.inf
 
     def state_random(scale: float = 0.3) -> list:
         return [v + rng.gauss(0.0, 1.0) * (abs(v) * scale + 0.5) for v in init]
 
     def inputs_random() -> dict:
-        w = rng.uniform(-300.0, 300.0)
-        return {"omega_ref": w, "domega_ref": rng.uniform(-2000.0, 2000.0),
-                "omega_meas": w + rng.gauss(0.0, 2.0), "fx_max": rng.uniform(0.0, 6000.0),
-                "enable": 1.0}
+        return {n: _draw(*ranges[n], rng) for n in names}
 
     cases: list[tuple[list, dict]] = []
     base = inputs_random()
-    # invalid and boundary inputs, one at a time
     for name in names:
         for v in (nan, inf, -inf, -0.0, 0.0):
             cases.append((list(init), dict(base, **{name: v})))
-    for name, lim in (("omega_ref", wl), ("omega_meas", wl), ("domega_ref", dl)):
-        for v in (lim, -lim, math.nextafter(lim, inf), -math.nextafter(lim, inf)):
-            cases.append((state_random(), dict(base, **{name: v})))
-    for v in (fl, math.nextafter(fl, inf), 5e-324, -5e-324):
-        cases.append((state_random(), dict(base, fx_max=v)))
-    for v in (0.5, math.nextafter(0.5, 1.0), math.nextafter(0.5, 0.0), 1.0,
-              math.nextafter(1.0, 2.0), 0.25):
-        cases.append((state_random(), dict(base, enable=v)))
-    # signed zeros reaching the arithmetic
-    cases.append((list(init), dict(base, omega_ref=-0.0, omega_meas=0.0)))
-    cases.append((list(init), dict(base, omega_ref=0.0, omega_meas=-0.0, domega_ref=-0.0,
-                                   fx_max=-0.0)))
-    # error exactly at the tuning lock threshold, and just beyond
-    for e in (lock, -lock, math.nextafter(lock, inf), -math.nextafter(lock, inf)):
-        cases.append((state_random(), dict(base, omega_ref=e, omega_meas=0.0)))
-    # adhesion band of zero width (inertia part == adhesion part) and saturation
-    for f in (1000.0, 2500.0):
-        a = f * lever
-        cases.append((state_random(), dict(base, fx_max=f, domega_ref=a / jem if jem else 0.0)))
-        cases.append((state_random(), dict(base, fx_max=f, domega_ref=-a / jem if jem else 0.0)))
-    # inertia part == -adhesion part exactly (lo_adh = -a - b is then an exact zero), with
-    # u_pi < 0 so the clamp selects it: catches (-a) - b -> -(a + b), which flips its sign
-    found = 0
-    for _ in range(2000):
-        if found >= 3:
-            break
-        d = rng.uniform(-2000.0, 0.0) if jem > 0 else rng.uniform(0.0, 2000.0)
-        b_part = jem * d
-        f = -b_part / lever
-        if 0.0 < f <= fl and f * lever == -b_part:
-            found += 1
-            cases.append((list(init), dict(base, fx_max=f, domega_ref=d, omega_ref=0.0,
-                                           omega_meas=5.0 * found)))
-    cases.append((state_random(), dict(base, omega_ref=wl, omega_meas=-wl)))
-    cases.append((state_random(), dict(base, omega_ref=-wl, omega_meas=wl)))
-    # RBF input exactly on a centre (distance 0: exp(-0.0)) and far away (exp underflow)
-    for j in (0, m - 1):
-        st = state_random(0.05)
-        c0 = snpi_rbf.initial_state(params, float_ops("f64"))["c"][j]
-        s = unflatten(st_sig, st)
-        s["rbf_x"] = tuple(c0)
-        s["c"] = tuple(tuple(c0) if k == j else s["c"][k] for k in range(m))
-        cases.append((flatten(st_sig, s), inputs_random()))
-    for big in (1e4, 1e6):
-        s = unflatten(st_sig, state_random())
-        s["rbf_x"] = (big, -big, big)
-        cases.append((flatten(st_sig, s), inputs_random()))
-    # base widths at their minimum, weights and gains large
-    s = unflatten(st_sig, state_random())
-    s["b"] = tuple(params["rbf_base_width_min"] for _ in range(m))
-    s["w"] = tuple(1e3 for _ in range(m))
-    cases.append((flatten(st_sig, s), inputs_random()))
-    s = unflatten(st_sig, state_random())
-    s["kp"], s["ki"], s["xi"] = params["kp_max"], 1e6, 1e3
-    cases.append((flatten(st_sig, s), inputs_random()))
-    # random cases
+        lo, hi = ranges[name]
+        for end, out in ((hi, inf), (lo, -inf)):
+            if math.isfinite(end):
+                for v in (end, math.nextafter(end, out)):
+                    cases.append((state_random(), dict(base, **{name: v})))
+    cases.append((list(init), {n: -0.0 for n in names}))
+    if extra is not None:
+        cases += extra(params, rng, init_dict, dict(base), state_random, iface)
     while len(cases) < count:
-        inp = inputs_random()
-        if rng.random() < 0.1:
-            inp["enable"] = rng.choice([0.0, 0.3, 0.7])
-        cases.append((state_random(rng.choice([0.05, 0.3, 1.0])), inp))
+        cases.append((state_random(rng.choice([0.05, 0.3, 1.0])), inputs_random()))
 
     out = []
     for state, inp in cases[:count]:

@@ -1,5 +1,6 @@
-"""The emitted C (built on the host, called with cffi) against the float references and
-against CasADi's own C code generator run on the same traced Function.
+"""Every registered model's emitted C (built on the host, called with cffi) against the
+float references and against CasADi's own C code generator run on the same traced
+Function.
 
 Policy (DESIGN.md): the emitted C equals the Python reference bit for bit, zero signs
 and all, f64 against plain floats and f32 against numpy.float32 op by op. CasADi's C
@@ -18,127 +19,255 @@ import casadi
 import numpy as np
 import pytest
 
+from dynogen import registry
 from dynogen.codegen import compilers, generate, harness, reference as R, trace
 from dynogen.config import load_config
-from dynogen.controller import snpi_rbf
-from dynogen.signals import element_names, flatten
+from dynogen.model import params_in
+from dynogen.signals import element_names, flatten, unflatten
 from dynogen.ops import float_ops
 
 CFG = load_config()
-M, N = CFG.controller.rbf_nodes, CFG.controller.rbf_inputs
-PARAMS = snpi_rbf.params_from_config(CFG)
-ST, IN, OUT, PAR = R.signals(M, N)
-NAMES = list(element_names(ST)) + list(element_names(OUT))
+MODELS = {m.name: m for m in registry.models()}
+DEFAULT = registry.DEFAULT
+SPEED = [m.name for m in registry.speed_controllers()]
+#: cases per precision: the default model as before, the others fewer (same code paths)
 COUNT = {"f64": 3000, "f32": 1200}
+COUNT_OTHER = {"f64": 800, "f32": 400}
+
+
+def _params(model):
+    return model.params_from_config(CFG)
+
+
+def _names(model):
+    iface = model.interface(_params(model))
+    return list(element_names(iface.state)) + list(element_names(iface.outputs))
+
+
+def _count(name, precision):
+    return (COUNT if name == DEFAULT else COUNT_OTHER)[precision]
+
+
+def speed_controller_cases(params, rng, init, base, state_random, iface):
+    """Cases of the speed controllers' decisions (signals by name; the SNPI-RBF's network
+    cases when the state has one): realistic operating points, the lock threshold, the
+    adhesion band of zero width, the dyno limits, RBF inputs on a centre and far away."""
+    wl, dl, fl = params["omega_limit"], params["domega_limit"], params["fx_max_limit"]
+    lever, jem = params["adhesion_lever"], params["j_emulated"]
+    inf = math.inf
+    init_flat = flatten(iface.state, init)
+
+    def scattered(scale=0.3, **fixed) -> list:
+        s = unflatten(iface.state, state_random(scale))
+        s.update(fixed)
+        return flatten(iface.state, s)
+
+    def operating() -> dict:
+        w = rng.uniform(-300.0, 300.0)
+        return dict(base, omega_ref=w, domega_ref=rng.uniform(-2000.0, 2000.0),
+                    omega_meas=w + rng.gauss(0.0, 2.0), fx_max=rng.uniform(0.0, 6000.0),
+                    enable=1.0)
+
+    op = operating()
+    cases = []
+    for v in (0.5, math.nextafter(0.5, 1.0), math.nextafter(0.5, 0.0), 1.0, 0.25):
+        cases.append((state_random(), dict(op, enable=v)))
+    for v in (fl, math.nextafter(fl, inf), 5e-324, -5e-324):
+        cases.append((state_random(), dict(op, fx_max=v)))
+    # signed zeros reaching the arithmetic
+    cases.append((list(init_flat), dict(op, omega_ref=-0.0, omega_meas=0.0)))
+    cases.append((list(init_flat), dict(op, omega_ref=0.0, omega_meas=-0.0, domega_ref=-0.0,
+                                        fx_max=-0.0)))
+    if "lock_error" in params:
+        lock = params["lock_error"]
+        for e in (lock, -lock, math.nextafter(lock, inf), -math.nextafter(lock, inf)):
+            cases.append((state_random(), dict(op, omega_ref=e, omega_meas=0.0)))
+    # adhesion band of zero width (inertia part == adhesion part) and saturation
+    for f in (1000.0, 2500.0):
+        a = f * lever
+        cases.append((state_random(), dict(op, fx_max=f, domega_ref=a / jem if jem else 0.0)))
+        cases.append((state_random(), dict(op, fx_max=f, domega_ref=-a / jem if jem else 0.0)))
+    # inertia part == -adhesion part exactly (lo_adh = -a - b is then an exact zero), with
+    # u_pi < 0 so the clamp selects it: catches (-a) - b -> -(a + b), which flips its sign
+    found = 0
+    for _ in range(2000):
+        if found >= 3:
+            break
+        d = rng.uniform(-2000.0, 0.0) if jem > 0 else rng.uniform(0.0, 2000.0)
+        b_part = jem * d
+        f = -b_part / lever
+        if 0.0 < f <= fl and f * lever == -b_part:
+            found += 1
+            cases.append((list(init_flat), dict(op, fx_max=f, domega_ref=d, omega_ref=0.0,
+                                                omega_meas=5.0 * found)))
+    cases.append((state_random(), dict(op, omega_ref=wl, omega_meas=-wl)))
+    cases.append((state_random(), dict(op, omega_ref=-wl, omega_meas=wl)))
+    cases.append((state_random(), dict(op, domega_ref=dl)))
+    if "c" in init and "rbf_x" in init:
+        # RBF input exactly on a centre (distance 0: exp(-0.0)) and far away (underflow)
+        m = len(init["w"])
+        for j in (0, m - 1):
+            c0 = tuple(init["c"][j])
+            s = unflatten(iface.state, state_random(0.05))
+            s["rbf_x"] = c0
+            s["c"] = tuple(c0 if k == j else s["c"][k] for k in range(m))
+            cases.append((flatten(iface.state, s), operating()))
+        for big in (1e4, 1e6):
+            cases.append((scattered(rbf_x=(big, -big, big)), operating()))
+        # base widths at their minimum, weights and gains large
+        cases.append((scattered(b=tuple(params["rbf_base_width_min"] for _ in range(m)),
+                                w=tuple(1e3 for _ in range(m))), operating()))
+        cases.append((scattered(kp=params["kp_max"], ki=1e6, xi=1e3), operating()))
+    # random cases at operating points, as many as any test asks for (test_vectors keeps
+    # the first `count` cases; its own random cases span the whole declared ranges)
+    for _ in range(max(COUNT.values())):
+        inp = operating()
+        if rng.random() < 0.1:
+            inp["enable"] = rng.choice([0.0, 0.3, 0.7])
+        cases.append((state_random(rng.choice([0.05, 0.3, 1.0])), inp))
+    return cases
+
+
+def _cases(model, precision, count, seed):
+    params = _params(model)
+    extra = speed_controller_cases if model.role == "speed-controller" else None
+    return R.test_vectors(model, params, count, seed=seed, precision=precision, extra=extra)
 
 
 @pytest.fixture(scope="module")
 def gen_dir(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("generated")
-    generate.write_files(generate.generate(CFG).files, out)
+    generate.write_files(generate.generate(CFG, tuple(MODELS.values())).files, out)
     return out
 
 
 @pytest.fixture(scope="module")
 def ours(gen_dir, tmp_path_factory):
     build = tmp_path_factory.mktemp("build")
-    return {p: harness.GeneratedController.build(p, gen_dir, build, M, N) for p in ("f64", "f32")}
+    return {(name, p): harness.GeneratedController.build(m, p, gen_dir, build,
+                                                          m.interface(_params(m)))
+            for name, m in MODELS.items() for p in ("f64", "f32")}
 
 
 @pytest.fixture(scope="module")
 def casadi_c(tmp_path_factory):
     build = tmp_path_factory.mktemp("casadi")
-    return {p: harness.CasadiC.build(trace.trace_controller(CFG, p).step.function, p, build / p)
-            for p in ("f64", "f32")}
+    return {(name, p): harness.CasadiC.build(trace.trace_model(m, CFG, p).step.function, p,
+                                             build / name / p)
+            for name, m in MODELS.items() for p in ("f64", "f32")}
 
 
-def _params_flat(precision):
-    return [float(v) for v in flatten(PAR, snpi_rbf.params_in(PARAMS, float_ops(precision)))]
+def _params_flat(model, precision):
+    params = _params(model)
+    return [float(v) for v in flatten(model.interface(params).params,
+                                      params_in(params, float_ops(precision)))]
+
+
+def test_every_registered_model_is_checked():
+    assert DEFAULT in MODELS and len(MODELS) >= 3
+    assert set(SPEED) <= set(MODELS)
 
 
 @pytest.mark.parametrize("precision", ["f64", "f32"])
-def test_default_parameters_and_init_reset(ours, precision):
-    ctl = ours[precision]
+@pytest.mark.parametrize("name", sorted(MODELS))
+def test_default_parameters_and_init_reset(ours, name, precision):
+    model, ctl = MODELS[name], ours[(name, precision)]
     assert [R.bits(v, precision) for v in ctl.params_flat()] == \
-        [R.bits(v, precision) for v in _params_flat(precision)]
+        [R.bits(v, precision) for v in _params_flat(model, precision)]
     ops = float_ops(precision)
-    expected = flatten(ST, snpi_rbf.initial_state(snpi_rbf.params_in(PARAMS, ops), ops))
+    params = _params(model)
+    expected = flatten(ctl.state_sig, model.initial_state(params_in(params, ops), ops))
     state = ctl.init()
     assert [R.bits(v, precision) for v in state] == [R.bits(v, precision) for v in expected]
-    ctl.step(R.test_vectors(PARAMS, M, N, 60, precision=precision)[-1][0], [10.0, 0.0, 9.0, 100.0, 1.0])
+    s, u = _cases(model, precision, 60, 1)[-1]
+    ctl.step(s, u)
     assert ctl.reset() == state
 
 
 @pytest.mark.parametrize("precision", ["f64", "f32"])
-def test_values_functions_give_the_reference_element_order(ours, precision):
-    """dynogen_ctrl_{state,params,out}_values_*: every real element, in the order of the
-    reference model's flatten (what the PIL records and any logger rely on)."""
-    ctl, sfx = ours[precision], "_" + precision
+@pytest.mark.parametrize("name", sorted(MODELS))
+def test_values_functions_give_the_reference_element_order(ours, name, precision):
+    """<prefix>_{state,params,out}_values_* and _in_from_values_*: every real element, in
+    the order of the reference model's flatten (what the PIL records and any logger rely on)."""
+    model, ctl = MODELS[name], ours[(name, precision)]
     real = "float" if precision == "f32" else "double"
 
     def values(kind, struct, n):
         got = ctl.ffi.new(f"{real}[{n}]")
-        getattr(ctl.lib, f"dynogen_ctrl_{kind}_values{sfx}")(struct, got)
+        ctl.fn(f"{kind}_values")(struct, got)
         return [R.bits(v, precision) for v in got]
 
     def bits(flat):
         return [R.bits(v, precision) for v in flat]
 
-    state = R.test_vectors(PARAMS, M, N, 30, precision=precision)[-1][0]
+    state, u = _cases(model, precision, 30, 1)[-1]
     ctl.set_state(state)
     assert values("state", ctl.ffi.addressof(ctl._inst.state), len(state)) == bits(state)
-    params = _params_flat(precision)
+    params = _params_flat(model, precision)
     assert values("params", ctl.ffi.addressof(ctl._inst.params), len(params)) == bits(params)
-    outs = ctl.step(state, [10.0, 0.0, 9.0, 100.0, 1.0])[len(state):]
-    n_real = sum(1 for s in snpi_rbf.OUTPUTS if s.ctype != "uint32")
-    assert n_real == 6 and snpi_rbf.OUTPUTS[-1].name == "status"
-    assert values("out", ctl._out, n_real) == bits(outs[:n_real])
+    outs = ctl.step(state, u)[len(state):]
+    real_out = [i for i, s in enumerate(ctl.out_sig) if s.ctype != "uint32"]
+    assert values("out", ctl._out, len(real_out)) == bits([outs[i] for i in real_out])
+    # inputs from an array of reals
+    arr = ctl.ffi.new(f"{real}[{len(u)}]", u)
+    dst = ctl.ffi.new(f"{model.c_prefix}_in_{precision}_t *")
+    ctl.fn("in_from_values")(arr, dst)
+    assert [R.bits(getattr(dst, s.name), precision) for s in ctl.in_sig] == bits(u)
 
 
 @pytest.mark.parametrize("precision", ["f64", "f32"])
-def test_emitted_c_equals_reference_and_casadi_c(ours, casadi_c, precision):
+@pytest.mark.parametrize("name", sorted(MODELS))
+def test_emitted_c_equals_reference_and_casadi_c(ours, casadi_c, name, precision):
+    model = MODELS[name]
     ops = float_ops(precision)
-    pflat = _params_flat(precision)
+    params = _params(model)
+    pflat = _params_flat(model, precision)
+    names = _names(model)
     c_vs_ref, cas_vs_blend, cas_vs_c = R.Comparison(), R.Comparison(), R.Comparison()
     with np.errstate(all="ignore"):
-        for case, (s, u) in enumerate(R.test_vectors(PARAMS, M, N, COUNT[precision], seed=7,
-                                                     precision=precision)):
-            plain = R.reference_step(s, u, PARAMS, M, N, ops)
-            blend = R.reference_step(s, u, PARAMS, M, N, R.BLEND[precision])
+        for case, (s, u) in enumerate(_cases(model, precision, _count(name, precision), 7)):
+            plain = R.reference_step(model, s, u, params, ops)
+            blend = R.reference_step(model, s, u, params, R.BLEND[precision])
             mask = R.zero_sign_mask(plain, blend, precision)
-            got = ours[precision].step(s, u)
-            cg = casadi_c[precision].eval([s, u, pflat])
+            got = ours[(name, precision)].step(s, u)
+            cg = casadi_c[(name, precision)].eval([s, u, pflat])
             cg = cg[0] + cg[1]
-            R.compare(got, plain, precision, case, NAMES, result=c_vs_ref)
-            R.compare(cg, blend, precision, case, NAMES, result=cas_vs_blend)
-            R.compare(cg, got, precision, case, NAMES, mask, result=cas_vs_c)
+            R.compare(got, plain, precision, case, names, result=c_vs_ref)
+            R.compare(cg, blend, precision, case, names, result=cas_vs_blend)
+            R.compare(cg, got, precision, case, names, mask, result=cas_vs_c)
     assert not c_vs_ref.mismatches, c_vs_ref.mismatches[:10]
     assert not cas_vs_blend.mismatches, cas_vs_blend.mismatches[:10]
     assert not cas_vs_c.mismatches, cas_vs_c.mismatches[:10]
-    print(f"\n{precision}: emitted C vs reference {c_vs_ref.exact} elements 0 ULP; CasADi C vs "
-          f"emitted C {cas_vs_c.exact} 0 ULP + {cas_vs_c.zero_sign_allowed} +0/-0 (CasADi's "
+    assert c_vs_ref.exact == _count(name, precision) * len(names)
+    print(f"\n{name} {precision}: emitted C vs reference {c_vs_ref.exact} elements 0 ULP; CasADi C "
+          f"vs emitted C {cas_vs_c.exact} 0 ULP + {cas_vs_c.zero_sign_allowed} +0/-0 (CasADi's "
           "if_else blend of a selected -0.0)")
 
 
 @pytest.mark.parametrize("precision,steps", [("f64", 600), ("f32", 200)])
-def test_emitted_c_closed_loop_in_place(ours, precision, steps):
+@pytest.mark.parametrize("name", SPEED)
+def test_emitted_c_closed_loop_in_place(ours, name, precision, steps):
     """Many steps with the state kept inside the C instance (in-place update), fed back
     through a small inertia plant, against the reference carrying its own state."""
+    model = MODELS[name]
     ops = float_ops(precision)
-    ctl = ours[precision]
+    ctl = ours[(name, precision)]
     ctl.init()
-    p = snpi_rbf.params_in(PARAMS, ops)
-    state = snpi_rbf.initial_state(p, ops)
+    p = params_in(_params(model), ops)
+    state = model.initial_state(p, ops)
     c = ops.const
     omega, rng = c(0.0), random.Random(3)
+    names = _names(model)
     for k in range(steps):
         ref_w = c(50.0 * math.sin(k * 0.01) + (20.0 if k > steps // 2 else 0.0))
-        inputs = {"omega_ref": ref_w, "domega_ref": c(rng.uniform(-50, 50)), "omega_meas": omega,
-                  "fx_max": c(3000.0), "enable": c(0.0 if k % 97 == 96 else 1.0)}
-        state, out = snpi_rbf.step(state, inputs, p, ops)
-        got = ctl.step_in_place([float(inputs[s.name]) for s in IN])
-        expected = flatten(ST, state) + flatten(OUT, out)
-        cmp = R.compare(got, expected, precision, k, NAMES)
+        offered = {"omega_ref": ref_w, "domega_ref": c(rng.uniform(-50, 50)), "omega_meas": omega,
+                   "fx_max": c(3000.0), "load_model": c(rng.uniform(-40, 40)),
+                   "enable": c(0.0 if k % 97 == 96 else 1.0)}
+        inputs = {s.name: offered[s.name] for s in ctl.in_sig}
+        state, out = model.step(state, inputs, p, ops)
+        got = ctl.step_in_place([float(inputs[s.name]) for s in ctl.in_sig])
+        expected = flatten(ctl.state_sig, state) + flatten(ctl.out_sig, out)
+        cmp = R.compare(got, expected, precision, k, names)
         assert not cmp.mismatches, cmp.mismatches[:5]
         omega = omega + c(0.0005) * out["torque_cmd"] / c(0.084)
 
@@ -148,18 +277,21 @@ def test_simplified_trace_is_caught(tmp_path):
     simplification differs from the reference. CasADi rewrites (-a) - b into -(a + b)
     (adhesion_limit.torque_band, lo_adh), which flips the sign of an exact zero; the
     tracer turns that simplification off."""
+    model = MODELS[DEFAULT]
     saved = casadi.GlobalOptions.setSimplificationOnTheFly
     casadi.GlobalOptions.setSimplificationOnTheFly = staticmethod(lambda flag: None)
     try:
-        files = generate.generate(CFG, ("f64",)).files
+        files = generate.generate(CFG, (model,), ("f64",)).files
     finally:
         casadi.GlobalOptions.setSimplificationOnTheFly = saved
     generate.write_files(files, tmp_path / "gen")
-    ctl = harness.GeneratedController.build("f64", tmp_path / "gen", tmp_path / "b", M, N)
+    params = _params(model)
+    ctl = harness.GeneratedController.build(model, "f64", tmp_path / "gen", tmp_path / "b",
+                                            model.interface(params))
     cmp = R.Comparison()
-    for case, (s, u) in enumerate(R.test_vectors(PARAMS, M, N, 100, seed=7)):
-        R.compare(ctl.step(s, u), R.reference_step(s, u, PARAMS, M, N, float_ops("f64")), "f64",
-                  case, NAMES, result=cmp)
+    for case, (s, u) in enumerate(_cases(model, "f64", 100, 7)):
+        R.compare(ctl.step(s, u), R.reference_step(model, s, u, params, float_ops("f64")), "f64",
+                  case, _names(model), result=cmp)
     assert {name for _, name, _, _ in cmp.mismatches} >= {"torque_cmd", "rbf_x[0]"}
 
 
@@ -200,22 +332,28 @@ def test_pow2i_nonpos_matches_ldexp_on_its_whole_domain(math_lib):
 
 
 @pytest.mark.parametrize("precision", ["f64", "f32"])
-def test_conditional_state_store_taken_both_ways(ours, precision):
-    """The step's `if (run)` block: with run true the new state is stored, with run false
-    (invalid input or disabled) the state is held and the outputs take their held/zero
-    values; both ways equal the reference bit for bit, and the held state is unchanged."""
+@pytest.mark.parametrize("name", SPEED)
+def test_conditional_state_store_taken_both_ways(ours, name, precision):
+    """The run-or-hold decision of the step: with run true the new state is stored, with
+    run false (invalid input or disabled) the state is held and the outputs take their
+    held/zero values; both ways equal the reference bit for bit, and the held state is
+    unchanged."""
+    model = MODELS[name]
     ops = float_ops(precision)
-    held_bits = int(snpi_rbf.STATUS_INPUT_FAULT) | int(snpi_rbf.STATUS_DISABLED)
-    n_state = len(list(element_names(ST)))
+    params = _params(model)
+    bits = {b.name: b.value for b in model.status_bits}
+    held_bits = bits["INPUT_FAULT"] | bits["DISABLED"]
+    n_state = len(list(element_names(ours[(name, precision)].state_sig)))
+    enable = [s.name for s in model.inputs].index("enable")
     taken = {True: 0, False: 0}
     with np.errstate(all="ignore"):
-        for case, (s, u) in enumerate(R.test_vectors(PARAMS, M, N, 400, seed=11,
-                                                     precision=precision)):
-            for enable in (u[4], 0.0):
-                uu = list(u[:4]) + [enable]
-                plain = R.reference_step(s, uu, PARAMS, M, N, ops)
-                got = ours[precision].step(s, uu)
-                cmp = R.compare(got, plain, precision, case, NAMES)
+        for case, (s, u) in enumerate(_cases(model, precision, 400, 11)):
+            for en in (u[enable], 0.0):
+                uu = list(u)
+                uu[enable] = en
+                plain = R.reference_step(model, s, uu, params, ops)
+                got = ours[(name, precision)].step(s, uu)
+                cmp = R.compare(got, plain, precision, case, _names(model))
                 assert not cmp.mismatches, cmp.mismatches[:5]
                 run = not (int(plain[-1]) & held_bits)
                 taken[run] += 1

@@ -1,12 +1,13 @@
-"""Quality gates on the committed C (c_src/ and c_src/generated/).
+"""Quality gates on the committed C (c_src/ and c_src/generated/) of every registered model.
 
 - gcc, clang and arm-none-eabi-gcc (Cortex-M4F f32, Cortex-M7 f64) with -std=c99
   -ffp-contract=off -fno-fast-math and the full warning set as errors; every header
   compiles on its own;
-- no heap, stdio, exit/abort or libm symbol in any object, and the API linked alone
-  (section garbage collection) references nothing outside our code but memcpy;
-- cppcheck 2.10's MISRA C:2012 addon with the project's rule texts: zero findings
-  (the deviations file lists none);
+- no heap, stdio, exit/abort or libm symbol in any object, and each model's API linked
+  alone (section garbage collection) references nothing outside our code but
+  memcpy/memset;
+- cppcheck 2.10's MISRA C:2012 addon with the project's rule texts over every model's
+  C at once: zero findings (the deviations file lists none);
 - negative controls: each gate rejects code that breaks it.
 A missing tool fails the test (compilers.ToolMissing), it is never skipped.
 """
@@ -16,11 +17,22 @@ from pathlib import Path
 
 import pytest
 
+from dynogen import registry
 from dynogen.codegen import compilers as C
+from dynogen.codegen.generate import file_names
+
+MODELS = registry.models()
 
 
 def _all_sources(precisions):
-    return C.controller_sources(precisions)
+    return C.controller_sources(precisions, models=MODELS)
+
+
+def test_every_registered_model_has_committed_c():
+    for model in MODELS:
+        for p in model.precisions:
+            for name in file_names(model, p):
+                assert (C.GENERATED / name).is_file(), f"{model.name}: {name} not in c_src/generated"
 
 
 @pytest.mark.parametrize("name", sorted(C.TARGETS))
@@ -29,18 +41,31 @@ def test_compiles_warning_free_and_references_no_forbidden_symbol(name, tmp_path
     objects = C.compile_objects(target, _all_sources(target.precisions), tmp_path,
                                 C.include_flags(), C.SECTION_FLAGS)
     for header in [C.C_SRC / h for h in C.HAND_WRITTEN_HEADERS] + \
-            [C.GENERATED / f"dynogen_ctrl_{p}.h" for p in target.precisions]:
+            [h for m in MODELS for h in C.model_headers(m, target.precisions)]:
         C.check_header(target, header, tmp_path, C.include_flags())
     assert C.check_symbols(target, objects) == []
-    roots = [r for p in target.precisions for r in C.api_symbols(p)]
-    assert C.check_linked(target, objects, roots, tmp_path / "linked.o") == []
+    def stem(obj):                        # compile_objects names them <target>-<source stem>.o
+        return obj.stem[len(target.name) + 1:]
+    hand = [o for o in objects if stem(o) in {Path(s).stem for s in C.HAND_WRITTEN_SOURCES}]
+    for model in MODELS:
+        precs = [p for p in target.precisions if p in model.precisions]
+        if not precs:
+            continue
+        stems = {Path(s).stem for s in C.model_sources(model, precs)}
+        own = [o for o in objects if stem(o) in stems]
+        roots = [r for p in precs for r in C.api_symbols(model, p)]
+        assert C.check_linked(target, hand + own, roots, tmp_path / f"linked-{model.c_prefix}.o") == [], \
+            model.name
 
 
-def test_f32_variant_is_single_precision_only():
-    for name in ("dynogen_ctrl_f32.c", "dynogen_ctrl_f32.h", "dynogen_ctrl_params_f32.c"):
+@pytest.mark.parametrize("model", MODELS, ids=lambda m: m.name)
+def test_f32_variant_is_single_precision_only(model):
+    if "f32" not in model.precisions:
+        return
+    for name in file_names(model, "f32"):
         text = (C.GENERATED / name).read_text()
         assert "float64_t" not in text and "double" not in text, name
-    for line in (C.GENERATED / "dynogen_ctrl_f32.c").read_text().splitlines():
+    for line in (C.GENERATED / file_names(model, "f32")[1]).read_text().splitlines():
         code = line.split("/*")[0]
         for tok in code.replace("(", " ").replace(")", " ").replace(",", " ").replace(";", " ").split():
             if tok[:1].isdigit() and "." in tok:

@@ -1,43 +1,47 @@
-"""Host builds of the generated controller C, loaded with cffi (API mode).
+"""Host builds of a model's generated C, loaded with cffi (API mode).
 
-`build(sources, toolchain)` compiles the generated C of both precisions, the
-hand-written helpers (dynogen_math.c) and a small harness into one CPython extension
-module and imports it. Everything is compiled by the toolchain's compiler with
-exactly
+Takes a `Model`, its `Sources` and a toolchain; gives a loaded `Build` whose `run`
+plays a vector set through the C in one call (`vectors.Results`).
+
+`build(model, sources, toolchain)` compiles the model's generated C of both precisions,
+the hand-written helpers (dynogen_math.c) and a small harness into one CPython extension
+module per model and imports it. Everything is compiled by the toolchain's compiler
+with exactly
 
     -std=c99 -ffp-contract=off -fno-fast-math -O<level> -fPIC
 
 (nothing of Python's own CFLAGS), so the compiler matrix gcc/clang x -O0/-O2/-O3
-really builds what it names. The extension module itself is cffi's API-mode module
-(`FFI.set_source` + `emit_c_code`): cffi checks at compile time that the structs
-declared to it - written here from the controller's signal declarations, never
-copied from a header - match the generated header field by field.
+really builds what it names. The extension module is cffi's API-mode module
+(`FFI.set_source` + `emit_c_code`) declared by `dynogen.codegen.compilers.cffi_cdef`
+from the model's signals (the one declaration of a generated API for cffi) plus the
+harness prototypes (templates/harness_decls.j2): cffi checks at compile time that the
+structs match the generated header field by field.
 
-The build folder is `build/verify/<key>` in the repository (gitignored;
-DYNOGEN_VERIFY_BUILD_DIR moves it); the key is
-a sha256 of every source file's bytes, the generated harness text, the compiler's
-version banner, the flags, cffi's version and the Python ABI. A build is reused
-while the key is unchanged and made in a temporary folder renamed into place when
-complete, so concurrent test processes never see half a build; beyond 48 folders
-the least recently used ones (unused for an hour) are removed.
+The build folder is `build/verify/<prefix>-<key>` in the repository (gitignored;
+DYNOGEN_VERIFY_BUILD_DIR moves it); the key is a sha256 of the model's C prefix, every
+source file's bytes, the harness text, the compiler's version banner, the flags, cffi's
+version and the Python ABI. A build is reused while the key is unchanged and made in a
+temporary folder renamed into place when complete, so concurrent test processes never
+see half a build; beyond 64 folders the least recently used ones (unused for an hour)
+are removed.
 
-The harness (C, generated per precision from the same signal declarations) has
-- `dynogen_harness_run_<p>`: runs N steps over an input array, resetting the state
-  where asked, and stores every output and every state element after each step,
-  so an open-loop comparison is one call, not N;
-- `dynogen_harness_bench_<p>`: N steps without recording (the benchmark loop);
-- `dynogen_harness_params_<p>`: the parameter struct flattened in declaration
-  order (the values the C actually runs with).
+The harness (templates/harness.c.j2, per precision, from the model's signals) has
+- `<prefix>_harness_run_<p>`: runs N steps over an input array, resetting the state
+  where asked, and stores every output and every state element after each step
+  through the generated flat views, so an open-loop comparison is one call, not N;
+- `<prefix>_harness_bench_<p>`: N steps without recording (the benchmark loop);
+- `<prefix>_harness_params_<p>`: the parameter struct flattened in declaration order
+  (the values the C actually runs with).
 
-`instrument=True` builds a decision-coverage variant (see `coverage.py`).
+`instrument=True` builds a decision-coverage variant (`instrument.instrument_source`).
 """
 from __future__ import annotations
 
 import contextlib
 import hashlib
-import io
 import importlib.machinery
 import importlib.util
+import io
 import json
 import os
 import shutil
@@ -51,25 +55,38 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[3]
-C_SRC = REPO / "c_src"
-GENERATED = C_SRC / "generated"
-#: build folders (gitignored); DYNOGEN_VERIFY_BUILD_DIR overrides
-BUILD_ROOT = Path(os.environ.get("DYNOGEN_VERIFY_BUILD_DIR") or (REPO / "build" / "verify"))
+from ..model import Model, params_in
+from . import ctext
+from .instrument import instrument_source
+from .layout import Layout
+from .sources import (C_SRC, GENERATED, HAND_WRITTEN, PRECISIONS, REPO, Sources,  # noqa: F401
+                      SourcesMissing, find_sources, model_precisions)
+from .vectors import Results, VectorSet, real_dtype
 
-#: compiled into every build of the controller (DESIGN.md, numeric-equivalence policy)
+
+def _build_root() -> Path:
+    env = os.environ.get("DYNOGEN_VERIFY_BUILD_DIR")
+    if env:
+        return Path(env)
+    if (REPO / "pyproject.toml").is_file():
+        return REPO / "build" / "verify"
+    return Path.home() / ".cache" / "dynogen" / "verify"
+
+
+#: build folders (gitignored); DYNOGEN_VERIFY_BUILD_DIR overrides
+BUILD_ROOT = _build_root()
+
+#: compiled into every build of the generated C (DESIGN.md, numeric-equivalence policy)
 FP_FLAGS = ("-std=c99", "-ffp-contract=off", "-fno-fast-math")
 COMPILERS = ("gcc", "clang")
 OPT_LEVELS = ("-O0", "-O2", "-O3")
-PRECISIONS = ("f64", "f32")
-HAND_WRITTEN = ("dynogen_types.h", "dynogen_math.h", "dynogen_math.c")
-HARNESS_VERSION = "2"
+HARNESS_VERSION = "3"
 #: added to every compile so a missing prototype (implicit int) cannot slip through;
 #: a diagnostic flag only, no effect on code generation
 HARNESS_ONLY_FLAGS = ("-Werror=implicit-function-declaration",)
 
-REAL_C = {"f64": "float64_t", "f32": "float32_t"}
-REAL_CDEF = {"f64": "double", "f32": "float"}
+REAL_C = ctext.REAL_C
+REAL_CDEF = ctext.REAL_CDEF
 REAL_NP = {"f64": np.float64, "f32": np.float32}
 
 
@@ -97,221 +114,6 @@ class Toolchain:
 
 DEFAULT_TOOLCHAIN = Toolchain("gcc", "-O2")
 MATRIX = tuple(Toolchain(cc, opt) for cc in COMPILERS for opt in OPT_LEVELS)
-
-
-# --------------------------------------------------------------------------------------
-# sources and the controller's interface
-# --------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class Sources:
-    """Where the generated C (per precision) and the hand-written helpers are."""
-    generated: Path
-    hand_written: Path
-
-    def files(self, precisions: Iterable[str] = PRECISIONS) -> list[Path]:
-        out = [self.hand_written / name for name in HAND_WRITTEN]
-        for p in precisions:
-            out += [self.generated / f"dynogen_ctrl_{p}.h", self.generated / f"dynogen_ctrl_{p}.c",
-                    self.generated / f"dynogen_ctrl_params_{p}.c"]
-        return out
-
-    def check(self, precisions: Iterable[str] = PRECISIONS) -> None:
-        missing = [str(f) for f in self.files(precisions) if not f.is_file()]
-        if missing:
-            raise BuildError("C sources missing: " + ", ".join(missing))
-
-
-def find_sources(c_dir: str | os.PathLike | None = None) -> Sources:
-    """Sources in `c_dir` (default: the repository's c_src/generated). The hand-written
-    helpers are taken from `c_dir` itself if there, else from its parent, else from the
-    repository's c_src."""
-    gen = Path(c_dir) if c_dir is not None else GENERATED
-    for cand in (gen, gen.parent, C_SRC):
-        if all((cand / name).is_file() for name in HAND_WRITTEN):
-            return Sources(gen.resolve(), cand.resolve())
-    return Sources(gen.resolve(), C_SRC)
-
-
-@dataclass(frozen=True)
-class Interface:
-    """The controller's C interface, from its signal declarations (snpi_rbf)."""
-    m: int
-    n: int
-    inputs: tuple
-    outputs: tuple
-    state: tuple
-    params: tuple
-
-    @classmethod
-    def for_shape(cls, m: int, n: int) -> "Interface":
-        from ..controller.snpi_rbf import INPUTS, OUTPUTS, param_signals, state_signals
-        return cls(m, n, tuple(INPUTS), tuple(OUTPUTS), tuple(state_signals(m, n)),
-                   tuple(param_signals(m, n)))
-
-    @classmethod
-    def for_params(cls, params: dict) -> "Interface":
-        c = params["c_initial"]
-        return cls.for_shape(len(c), len(c[0]))
-
-    @property
-    def input_names(self) -> tuple[str, ...]:
-        return tuple(s.name for s in self.inputs)
-
-    @property
-    def real_outputs(self) -> tuple[str, ...]:
-        return tuple(s.name for s in self.outputs if s.ctype != "uint32")
-
-    @property
-    def u32_outputs(self) -> tuple[str, ...]:
-        return tuple(s.name for s in self.outputs if s.ctype == "uint32")
-
-    def elements(self, group: str) -> list[str]:
-        from ..signals import element_names
-        return list(element_names(getattr(self, group)))
-
-
-# --------------------------------------------------------------------------------------
-# generated text: cffi declarations and the C harness
-# --------------------------------------------------------------------------------------
-def _fields(signals, precision: str) -> str:
-    lines = []
-    for s in signals:
-        ctype = "uint32_t" if s.ctype == "uint32" else REAL_CDEF[precision]
-        lines.append(f"    {ctype} {s.name}{''.join(f'[{k}]' for k in s.shape)};")
-    return "\n".join(lines)
-
-
-def cdef(iface: Interface, precisions: Sequence[str], instrument: bool = False) -> str:
-    """cffi declarations of the generated API and of the harness, from the signals."""
-    out = []
-    for p in precisions:
-        sfx, real = "_" + p, REAL_CDEF[p]
-        out.append(f"""
-typedef struct {{
-{_fields(iface.params, p)}
-}} dynogen_ctrl_params{sfx}_t;
-typedef struct {{
-{_fields(iface.state, p)}
-}} dynogen_ctrl_state{sfx}_t;
-typedef struct {{ dynogen_ctrl_params{sfx}_t params; dynogen_ctrl_state{sfx}_t state; }} dynogen_ctrl{sfx}_t;
-typedef struct {{
-{_fields(iface.inputs, p)}
-}} dynogen_ctrl_in{sfx}_t;
-typedef struct {{
-{_fields(iface.outputs, p)}
-}} dynogen_ctrl_out{sfx}_t;
-void dynogen_ctrl_init{sfx}(dynogen_ctrl{sfx}_t *S, const dynogen_ctrl_params{sfx}_t *P);
-void dynogen_ctrl_reset{sfx}(dynogen_ctrl{sfx}_t *S);
-void dynogen_ctrl_step{sfx}(dynogen_ctrl{sfx}_t *S, const dynogen_ctrl_in{sfx}_t *in, dynogen_ctrl_out{sfx}_t *out);
-extern const dynogen_ctrl_params{sfx}_t dynogen_ctrl_default_params{sfx};
-const dynogen_ctrl_params{sfx}_t *dynogen_harness_default_params{sfx}(void);
-void dynogen_harness_params{sfx}(const dynogen_ctrl_params{sfx}_t *P, {real} *flat);
-void dynogen_harness_run{sfx}(const dynogen_ctrl_params{sfx}_t *P, const {real} *inputs,
-    const uint8_t *reset, uint32_t n, {real} *out_real, uint32_t *out_u32, {real} *state);
-{real} dynogen_harness_bench{sfx}(const dynogen_ctrl_params{sfx}_t *P, const {real} *inputs,
-    uint32_t n_rows, uint32_t n_steps);
-""")
-        if instrument:
-            out.append(f"uint32_t dynogen_cov_size{sfx}(void);\n"
-                       f"void dynogen_cov_read{sfx}(uint64_t *counts);\n"
-                       f"void dynogen_cov_clear{sfx}(void);\n")
-    return "".join(out)
-
-
-def _c_elem(group_access: str, element: str) -> str:
-    return f"{group_access}{element}"
-
-
-def harness_h(precision: str) -> str:
-    """Prototypes of the harness for one precision."""
-    sfx, real = "_" + precision, REAL_C[precision]
-    return f"""/* Verification harness, {precision} (dynogen.verify.cbuild). */
-#ifndef DYNOGEN_HARNESS{sfx.upper()}_H
-#define DYNOGEN_HARNESS{sfx.upper()}_H
-#include "dynogen_ctrl{sfx}.h"
-const dynogen_ctrl_params{sfx}_t *dynogen_harness_default_params{sfx}(void);
-void dynogen_harness_params{sfx}(const dynogen_ctrl_params{sfx}_t *P, {real} *flat);
-void dynogen_harness_run{sfx}(const dynogen_ctrl_params{sfx}_t *P, const {real} *inputs,
-    const uint8_t *reset, uint32_t n, {real} *out_real, uint32_t *out_u32, {real} *state);
-{real} dynogen_harness_bench{sfx}(const dynogen_ctrl_params{sfx}_t *P, const {real} *inputs,
-    uint32_t n_rows, uint32_t n_steps);
-uint32_t dynogen_cov_size{sfx}(void);
-void dynogen_cov_read{sfx}(uint64_t *counts);
-void dynogen_cov_clear{sfx}(void);
-#endif
-"""
-
-
-def harness_c(iface: Interface, precision: str) -> str:
-    """C source of the harness for one precision (generated from the signals)."""
-    sfx, real = "_" + precision, REAL_C[precision]
-    k_in = len(iface.inputs)
-    n_real, n_u32 = len(iface.real_outputs), len(iface.u32_outputs)
-    n_state = len(iface.elements("state"))
-    load = "\n".join(f"        in.{name} = row[{i}];" for i, name in enumerate(iface.input_names))
-    store_u32 = "\n".join(f"        out_u32[(size_t)k * {max(n_u32, 1)}u + {i}u] = out.{name};"
-                          for i, name in enumerate(iface.u32_outputs))
-    first_real = iface.real_outputs[0]
-    return f"""/* Verification harness, {precision}: generated by dynogen.verify.cbuild from the
- * controller's signal declarations. Not part of the controller. */
-#include <stddef.h>
-#include "dynogen_ctrl{sfx}.h"
-
-#include "dynogen_harness_{precision}.h"
-
-const dynogen_ctrl_params{sfx}_t *dynogen_harness_default_params{sfx}(void)
-{{
-    return &dynogen_ctrl_default_params{sfx};
-}}
-
-void dynogen_harness_params{sfx}(const dynogen_ctrl_params{sfx}_t *P, {real} *flat)
-{{
-    dynogen_ctrl_params_values{sfx}(P, flat);
-}}
-
-void dynogen_harness_run{sfx}(const dynogen_ctrl_params{sfx}_t *P, const {real} *inputs,
-    const uint8_t *reset, uint32_t n, {real} *out_real, uint32_t *out_u32, {real} *state)
-{{
-    dynogen_ctrl{sfx}_t S;
-    dynogen_ctrl_in{sfx}_t in;
-    dynogen_ctrl_out{sfx}_t out;
-    uint32_t k;
-    dynogen_ctrl_init{sfx}(&S, P);
-    for (k = 0u; k < n; k++) {{
-        const {real} *row = &inputs[(size_t)k * {k_in}u];
-        if (reset[k] != 0u) {{
-            dynogen_ctrl_reset{sfx}(&S);
-        }}
-{load}
-        dynogen_ctrl_step{sfx}(&S, &in, &out);
-        /* the generated flat views: the reference model's element order */
-        dynogen_ctrl_out_values{sfx}(&out, &out_real[(size_t)k * {n_real}u]);
-{store_u32}
-        dynogen_ctrl_state_values{sfx}(&S.state, &state[(size_t)k * {n_state}u]);
-    }}
-    (void)out_u32;
-}}
-
-{real} dynogen_harness_bench{sfx}(const dynogen_ctrl_params{sfx}_t *P, const {real} *inputs,
-    uint32_t n_rows, uint32_t n_steps)
-{{
-    dynogen_ctrl{sfx}_t S;
-    dynogen_ctrl_in{sfx}_t in;
-    dynogen_ctrl_out{sfx}_t out;
-    {real} acc = 0;
-    uint32_t k;
-    uint32_t r = 0u;
-    dynogen_ctrl_init{sfx}(&S, P);
-    for (k = 0u; k < n_steps; k++) {{
-        const {real} *row = &inputs[(size_t)r * {k_in}u];
-{load}
-        dynogen_ctrl_step{sfx}(&S, &in, &out);
-        acc = acc + out.{first_real};
-        r = (r + 1u < n_rows) ? (r + 1u) : 0u;
-    }}
-    return acc;
-}}
-"""
 
 
 # --------------------------------------------------------------------------------------
@@ -350,56 +152,122 @@ def _key(parts: Iterable[tuple[str, bytes]]) -> str:
     return h.hexdigest()
 
 
+def cdef(lay: Layout, precisions: Sequence[str], instrument: bool = False) -> str:
+    """cffi declarations of the model's generated API and of the harness."""
+    from dynogen.codegen.compilers import cffi_cdef
+
+    return "".join(cffi_cdef(lay.model, lay.iface, p) + ctext.harness_cdef(lay, p, instrument)
+                   for p in precisions)
+
+
 @dataclass
 class Build:
-    """A loaded build: cffi `ffi` and `lib`, its folder, key and what it was built from."""
+    """A loaded build of one model: cffi `ffi` and `lib`, its folder, key and what it was
+    built from."""
     key: str
     path: Path
     toolchain: Toolchain
     precisions: tuple[str, ...]
-    iface: Interface
+    layout: Layout
     sources: Sources
     ffi: object
     lib: object
     instrumented: bool = False
-    conditionals: dict = field(default_factory=dict)     # precision -> list (instrumented)
+    conditionals: dict = field(default_factory=dict)     # precision -> decisions (instrumented)
     reused: bool = False
 
-    # ---- helpers used by the back-to-back runs --------------------------------------
-    def default_params(self, precision: str):
-        return getattr(self.lib, f"dynogen_ctrl_default_params_{precision}")
+    @property
+    def model(self) -> Model:
+        return self.layout.model
+
+    @property
+    def prefix(self) -> str:
+        return self.layout.prefix
+
+    def fn(self, name: str, precision: str):
+        """The function `<prefix>_<name>_<precision>` of the build."""
+        return getattr(self.lib, f"{self.prefix}_{name}_{precision}")
+
+    def ctype(self, kind: str, precision: str) -> str:
+        """C type name of a model struct: kind '' (instance), 'params', 'state', 'in', 'out'."""
+        return f"{self.prefix}{'_' + kind if kind else ''}_{precision}_t"
 
     def params_pointer(self, precision: str):
-        """Pointer to the compiled-in default parameters (dynogen_ctrl_params_<p>.c)."""
-        return getattr(self.lib, f"dynogen_harness_default_params_{precision}")()
+        """Pointer to the compiled-in default parameters (<prefix>_params_<p>.c)."""
+        return self.fn("harness_default_params", precision)()
 
     def new_params(self, precision: str, params: dict):
-        """A parameter struct filled from SI parameters (`snpi_rbf.params_from_config`
+        """A parameter struct filled from SI parameters (`Model.params_from_config`
         form), each value converted to the precision as the reference's ops.const does."""
-        from ..signals import flatten
-        from ..controller.snpi_rbf import params_in
         from ..ops import float_ops
+        from ..signals import flatten
 
-        flat = flatten(self.iface.params, params_in(params, float_ops(precision)))
-        struct = self.ffi.new(f"dynogen_ctrl_params_{precision}_t *")
-        elems = self.iface.elements("params")
-        for name, value in zip(elems, flat):
+        flat = flatten(self.layout.iface.params, params_in(params, float_ops(precision)))
+        struct = self.ffi.new(f"{self.ctype('params', precision)} *")
+        for name, value in zip(self.layout.param_elements, flat):
             _set_element(struct, name, float(value))
         return struct
 
     def flat_params(self, precision: str, pointer=None) -> np.ndarray:
         """The parameters a run uses (default: the compiled-in defaults), flattened."""
-        n = len(self.iface.elements("params"))
-        flat = np.zeros(n, dtype=REAL_NP[precision])
-        getattr(self.lib, f"dynogen_harness_params_{precision}")(
+        flat = np.zeros(len(self.layout.param_elements), dtype=REAL_NP[precision])
+        self.fn("harness_params", precision)(
             pointer if pointer is not None else self.params_pointer(precision),
             self.ffi.from_buffer(f"{REAL_CDEF[precision]}[]", flat))
         return flat
 
-    def pointer(self, precision: str, array: np.ndarray):
+    def pointer(self, array: np.ndarray):
         ctype = {np.dtype(np.float64): "double[]", np.dtype(np.float32): "float[]",
                  np.dtype(np.uint32): "uint32_t[]", np.dtype(np.uint8): "uint8_t[]"}[array.dtype]
         return self.ffi.from_buffer(ctype, array)
+
+    def input_rows(self, vectors: VectorSet, precision: str) -> np.ndarray:
+        """The vector set's columns of the model's inputs, rounded to the precision."""
+        missing = [n for n in self.layout.input_names if n not in vectors.names]
+        if missing:
+            raise ValueError(f"the vector set has no column for the input(s) "
+                             f"{', '.join(missing)} of {self.model.name}")
+        cols = [vectors.names.index(name) for name in self.layout.input_names]
+        return np.ascontiguousarray(vectors.as_precision(precision)[:, cols],
+                                    dtype=real_dtype(precision))
+
+    def run(self, vectors: VectorSet, precision: str, params: dict | None = None) -> Results:
+        """Outputs and state per step of the C over `vectors` (one C call).
+
+        params: SI parameters to run with (default: the compiled-in default parameters)."""
+        lay = self.layout
+        pointer = self.new_params(precision, params) if params is not None \
+            else self.params_pointer(precision)
+        real = real_dtype(precision)
+        data = self.input_rows(vectors, precision)
+        n = data.shape[0]
+        resets = np.ascontiguousarray(vectors.reset_mask().astype(np.uint8))
+        n_real, n_u32 = len(lay.real_outputs), len(lay.u32_outputs)
+        out_real = np.zeros((n, max(1, n_real)), dtype=real)
+        out_u32 = np.zeros((n, max(1, n_u32)), dtype=np.uint32)
+        state = np.zeros((n, max(1, len(lay.state_elements))), dtype=real)
+        self.fn("harness_run", precision)(
+            pointer, self.pointer(data), self.pointer(resets), n, self.pointer(out_real),
+            self.pointer(out_u32), self.pointer(state))
+        outputs = {}
+        for name, kind in zip(lay.output_names, lay.output_kinds):
+            if kind == "u":
+                outputs[name] = out_u32[:, lay.u32_outputs.index(name)].copy()
+            else:
+                outputs[name] = out_real[:, lay.real_outputs.index(name)].copy()
+        return Results(precision, lay.output_names, lay.output_kinds, lay.state_elements,
+                       outputs, state[:, :len(lay.state_elements)].copy(),
+                       self.flat_params(precision, pointer), lay.param_elements)
+
+    def coverage_counts(self, precision: str) -> np.ndarray:
+        """Counter pairs (false, true) per decision of an instrumented build."""
+        n = int(self.fn("cov_size", precision)())
+        counts = np.zeros(2 * max(1, n), dtype=np.uint64)
+        self.fn("cov_read", precision)(self.ffi.from_buffer("uint64_t[]", counts))
+        return counts
+
+    def coverage_clear(self, precision: str) -> None:
+        self.fn("cov_clear", precision)()
 
 
 def _set_element(struct, element: str, value: float) -> None:
@@ -429,54 +297,64 @@ def _import_module(name: str, path: Path):
     return module
 
 
-def build(sources: Sources | None = None, toolchain: Toolchain = DEFAULT_TOOLCHAIN,
-          precisions: Sequence[str] = PRECISIONS, iface: Interface | None = None,
-          instrument: bool = False, build_root: Path | None = None) -> Build:
-    """Compile (or reuse) and load the controller + harness for `toolchain`."""
+def build(model: Model, sources: Sources | None = None, toolchain: Toolchain = DEFAULT_TOOLCHAIN,
+          precisions: Sequence[str] = PRECISIONS, layout: Layout | None = None,
+          instrument: bool = False, build_root: Path | None = None, cfg=None) -> Build:
+    """Compile (or reuse) and load the model's C + harness for `toolchain`.
+
+    layout: the model's resolved signals (default: for cfg, default cfg: the shipped one).
+    precisions: those of the model's precisions to build."""
     import cffi
 
+    if not isinstance(model, Model):
+        raise TypeError(f"build() takes a Model first, not {type(model).__name__}")
     sources = sources or find_sources()
-    precisions = tuple(precisions)
-    sources.check(precisions)
-    if iface is None:
-        from ..config import load_config
-        cfg = load_config()
-        iface = Interface.for_shape(cfg.controller.rbf_nodes, cfg.controller.rbf_inputs)
+    precisions = model_precisions(model, precisions)
+    if not precisions:
+        raise BuildError(f"model {model.name} is not generated in any of the precisions asked")
+    try:
+        sources.check(model, precisions)
+    except SourcesMissing as exc:
+        raise BuildError(str(exc)) from exc
+    lay = layout if layout is not None else Layout.of(model, cfg=cfg)
     cc = tool(toolchain.cc)
     root = Path(build_root) if build_root is not None else BUILD_ROOT
 
     # every text that goes into the build, by name
     texts: dict[str, bytes] = {}
     conditionals: dict[str, list] = {}
-    for f in sources.files(precisions):
+    for f in sources.files(model, precisions):
         texts[f.name] = f.read_bytes()
     if instrument:
-        from .coverage import instrument_source
         for p in precisions:
-            name = f"dynogen_ctrl_{p}.c"
-            new_text, conds = instrument_source(texts[name].decode("utf-8"), p)
+            name = sources.source(model, p).name
+            new_text, conds = instrument_source(texts[name].decode("utf-8"), p, model.c_prefix)
             texts[name] = new_text.encode("utf-8")
             conditionals[p] = conds
     for p in precisions:
-        texts[f"dynogen_harness_{p}.h"] = harness_h(p).encode()
-        texts[f"dynogen_harness_{p}.c"] = harness_c(iface, p).encode()
-    declarations = cdef(iface, precisions, instrument)
-    includes = "".join(f'#include "dynogen_harness_{p}.h"\n' for p in precisions)
+        h_name, c_name = ctext.harness_names(lay, p)
+        texts[h_name] = ctext.harness_h(lay, p).encode()
+        texts[c_name] = ctext.harness_c(lay, p).encode()
+    declarations = cdef(lay, precisions, instrument)
+    includes = "".join(f'#include "{ctext.harness_names(lay, p)[0]}"\n' for p in precisions)
     key = _key(list(sorted(texts.items())) + [
+        ("prefix", model.c_prefix.encode()),
         ("cdef", declarations.encode()), ("harness", HARNESS_VERSION.encode()),
-        ("cc", compiler_version(toolchain.cc).encode()), ("flags", " ".join(toolchain.flags + HARNESS_ONLY_FLAGS).encode()),
-        ("cffi", cffi.__version__.encode()), ("abi", (sysconfig.get_config_var("EXT_SUFFIX") or "").encode()),
+        ("cc", compiler_version(toolchain.cc).encode()),
+        ("flags", " ".join(toolchain.flags + HARNESS_ONLY_FLAGS).encode()),
+        ("cffi", cffi.__version__.encode()),
+        ("abi", (sysconfig.get_config_var("EXT_SUFFIX") or "").encode()),
         ("instrument", b"1" if instrument else b"0")])
     short = key[:16]
-    modname = f"_dynogen_verify_{short}"
+    modname = f"_dynogen_verify_{model.c_prefix}_{short}"
     suffix = sysconfig.get_config_var("EXT_SUFFIX") or ".so"
-    folder = root / short
+    folder = root / f"{model.c_prefix}-{short}"
     so_path = folder / f"{modname}{suffix}"
     done = folder / "build.json"
     reused = done.is_file() and so_path.is_file()
     if not reused:
         root.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{short}-", dir=root))
+        tmp = Path(tempfile.mkdtemp(prefix=f".{model.c_prefix}-{short}-", dir=root))
         try:
             for name, data in texts.items():
                 (tmp / name).write_bytes(data)
@@ -491,12 +369,13 @@ def build(sources: Sources | None = None, toolchain: Toolchain = DEFAULT_TOOLCHA
             for name in c_files:
                 obj = tmp / (Path(name).stem + ".o")
                 extra = [f"-I{py_inc}"] if name == f"{modname}.c" else []
-                run_cmd([cc, *toolchain.flags, *HARNESS_ONLY_FLAGS, "-fPIC", f"-I{tmp}", *extra, "-c", str(tmp / name),
-                         "-o", str(obj)])
+                run_cmd([cc, *toolchain.flags, *HARNESS_ONLY_FLAGS, "-fPIC", f"-I{tmp}", *extra,
+                         "-c", str(tmp / name), "-o", str(obj)])
                 objects.append(str(obj))
             run_cmd([cc, "-shared", "-Wl,-Bsymbolic", *objects, "-o", str(tmp / so_path.name)])
             (tmp / "build.json").write_text(json.dumps({
-                "key": key, "toolchain": toolchain.name, "compiler": compiler_version(toolchain.cc),
+                "key": key, "model": model.name, "c_prefix": model.c_prefix,
+                "toolchain": toolchain.name, "compiler": compiler_version(toolchain.cc),
                 "flags": list(toolchain.flags), "precisions": list(precisions),
                 "instrumented": instrument, "sources": {n: hashlib.sha256(d).hexdigest()
                                                          for n, d in sorted(texts.items())},
@@ -523,12 +402,12 @@ def build(sources: Sources | None = None, toolchain: Toolchain = DEFAULT_TOOLCHA
         module = _import_module(modname, so_path)
     except ImportError as exc:
         raise BuildError(f"cannot load {so_path}: {exc}") from exc
-    return Build(key, folder, toolchain, precisions, iface, sources, module.ffi, module.lib,
+    return Build(key, folder, toolchain, precisions, lay, sources, module.ffi, module.lib,
                  instrument, conditionals, reused)
 
 
 #: build folders kept in the build root (least recently used removed first)
-KEEP_BUILDS = 48
+KEEP_BUILDS = 64
 
 
 def prune(root: Path, keep: int = KEEP_BUILDS, min_age_s: float = 3600.0) -> None:
@@ -546,20 +425,16 @@ def prune(root: Path, keep: int = KEEP_BUILDS, min_age_s: float = 3600.0) -> Non
             shutil.rmtree(f, ignore_errors=True)
 
 
-def build_matrix(sources: Sources | None = None, precisions: Sequence[str] = PRECISIONS,
-                 iface: Interface | None = None, toolchains: Sequence[Toolchain] = MATRIX,
-                 progress=None) -> dict[str, Build]:
-    """One build per toolchain of the matrix, by toolchain name."""
+def build_matrix(model: Model, sources: Sources | None = None,
+                 precisions: Sequence[str] = PRECISIONS, layout: Layout | None = None,
+                 toolchains: Sequence[Toolchain] = MATRIX, progress=None) -> dict[str, Build]:
+    """One build of the model per toolchain of the matrix, by toolchain name."""
     out = {}
     for tc in toolchains:
         if progress:
-            progress(f"building with {tc.name}")
-        out[tc.name] = build(sources, tc, precisions, iface)
+            progress(f"{model.name}: building with {tc.name}")
+        out[tc.name] = build(model, sources, tc, precisions, layout)
     return out
-
-
-def python_include_flags() -> list[str]:
-    return [f"-I{sysconfig.get_paths()['include']}"]
 
 
 def describe() -> dict:
