@@ -1,23 +1,27 @@
-"""Closed loop, f32: the paper's targets with the single-precision C in the loop, and a
-window bit for bit against the float32 Python reference in the loop.
+"""Closed loop, f32: with a speed controller's single-precision C in the loop, every
+target the f64 run meets is met, and a window is bit for bit the float32 Python
+reference in the loop.
 
-DLC and split-mu run full length; the drive cycle its first 60 s (the first launch, the
-lane changes from 28 to 55 s and the launches after them); `dynogen verify` runs the
-whole 195 s cycle."""
+The default model: DLC and split-mu full length, the drive cycle its first 60 s (the
+first launch, the lane changes from 28 to 55 s and the launches after them), and all of
+the paper's gated targets; `dynogen verify` runs the whole 195 s cycle. Every other
+speed controller: a window of each scenario."""
 import pytest
 
-from dynogen.verify import cbuild, closedloop
-from dynogen.verify.testing import config_and_params, generated_sources, interface
+from dynogen import registry
+from dynogen.verify import closedloop, suite
+from dynogen.verify.testing import config_and_params, model_build
 
-CFG, PARAMS = config_and_params()
+DEFAULT = registry.get(registry.DEFAULT)
+SPEED = {m.name: m for m in registry.speed_controllers()}
+CFG, PARAMS = config_and_params(DEFAULT)
+DRIVE_CYCLE_WINDOW = 60.0
+WINDOW = 3.0
 
 
 @pytest.fixture(scope="module")
 def build():
-    return cbuild.build(generated_sources(), cbuild.DEFAULT_TOOLCHAIN, ("f32",), interface())
-
-
-DRIVE_CYCLE_WINDOW = 60.0
+    return model_build(DEFAULT, precisions=("f32",))
 
 
 @pytest.mark.parametrize("scenario", ["dlc", "split-mu", "drive-cycle"])
@@ -25,7 +29,7 @@ def test_scenario_meets_the_targets_in_single_precision(build, scenario):
     duration = closedloop.scenario_duration(scenario, CFG, quick=False)
     if scenario == "drive-cycle":
         duration = DRIVE_CYCLE_WINDOW
-    c = closedloop.c_runs(scenario, CFG, {"f32": build}, ("f32",), duration, f32_window=0.5)
+    c = closedloop.c_runs(DEFAULT, scenario, CFG, {"f32": build}, ("f32",), duration, f32_window=0.5)
     m = c["f32"]["metrics"]
     assert m["finite"] and m["duration_s"] == pytest.approx(duration)
     targets = closedloop.targets_met(scenario, m)
@@ -42,7 +46,27 @@ def test_scenario_meets_the_targets_in_single_precision(build, scenario):
 
 
 def test_window_equals_the_float32_reference_in_the_loop(build):
-    c = closedloop.c_runs("dlc", CFG, {"f32": build}, ("f32",), 2.0, f32_window=2.0)
+    c = closedloop.c_runs(DEFAULT, "dlc", CFG, {"f32": build}, ("f32",), 2.0, f32_window=2.0)
     w = c["f32"]["window"]
     assert w["identical"], w
     assert w["samples"] == int(round(2.0 / CFG.controller.sample_time))
+
+
+@pytest.mark.parametrize("scenario", suite.SCENARIO_NAMES)
+@pytest.mark.parametrize("name", sorted(set(SPEED) - {DEFAULT.name}))
+def test_every_speed_controller_meets_the_targets_of_its_f64_run(name, scenario):
+    m = SPEED[name]
+    res = closedloop.run_closed_loop(m, scenario, CFG, {"f32": model_build(m, precisions=("f32",))},
+                                     ("f32",), WINDOW, f32_window=1.0)
+    assert res.f32["targets_met"], (res.f32["targets"], res.f32["targets_met_by_f64"])
+    assert res.f32["window_vs_float32_reference"]["identical"], res.f32["window_vs_float32_reference"]
+    assert res.f32["metrics"]["finite"]
+
+
+def test_the_f32_target_rule_is_those_the_f64_run_meets():
+    t64 = {"a": {"met": True, "gated": True}, "b": {"met": False, "gated": True},
+           "c": {"met": True, "gated": False}}
+    ok = {"a": {"met": True, "gated": True}, "b": {"met": False, "gated": True},
+          "c": {"met": False, "gated": False}}
+    assert closedloop.same_targets(ok, t64)
+    assert not closedloop.same_targets(dict(ok, a={"met": False, "gated": True}), t64)

@@ -1,39 +1,49 @@
-"""Closed loop, f64: the scenarios with the C controller in the loop give the traces of
-the Python controller in the loop, bit for bit (one full DLC, windows of the others)."""
+"""Closed loop, f64: the scenarios with a speed controller's C in the loop give the traces
+of its Python reference in the loop, bit for bit (the default model: one full DLC and
+windows of the others; every other speed controller: a window of each scenario)."""
 import numpy as np
 import pytest
 
+from dynogen import registry
 from dynogen.controller import ControllerRunner
-from dynogen.verify import cbuild, closedloop
-from dynogen.verify.testing import config_and_params, generated_sources, interface
+from dynogen.verify import closedloop, suite
+from dynogen.verify.testing import config_and_params, model_build
 
-CFG, PARAMS = config_and_params()
+DEFAULT = registry.get(registry.DEFAULT)
+SPEED = {m.name: m for m in registry.speed_controllers()}
+CFG, PARAMS = config_and_params(DEFAULT)
+WINDOW = 3.0
 
 
 @pytest.fixture(scope="module")
 def build():
-    return cbuild.build(generated_sources(), cbuild.DEFAULT_TOOLCHAIN, ("f64",), interface())
+    return model_build(DEFAULT, precisions=("f64",))
 
 
-def test_c_controller_has_the_runner_interface(build):
-    c = closedloop.CController(build, "f64")
-    py = ControllerRunner("snpi-rbf", CFG)
+@pytest.mark.parametrize("name", sorted(SPEED))
+def test_c_controller_has_the_runner_interface(name):
+    m = SPEED[name]
+    c = closedloop.CController(model_build(m, precisions=("f64",)), "f64")
+    py = ControllerRunner(m, CFG)
+    names = ("omega_ref", "domega_ref", "omega_meas", "fx_max", "enable")
     for args in ((50.0, 0.0, 49.5, 2000.0, 1.0), (50.0, 3.0, 50.5, 2000.0, 1.0),
                  (float("nan"), 0.0, 49.0, 2000.0, 1.0), (50.0, 0.0, 49.5, 2000.0, 0.0),
                  (52.0, 0.0, 49.5, 2000.0, 1.0)):
-        a, b = py.step(*args), c.step(*args)
+        offered = dict(zip(names, args), load_model=12.5)   # every signal the bench offers
+        a, b = py.step(**offered), c.step(**offered)
         assert set(a) == set(b)
         for key in a:
             assert np.float64(a[key]).tobytes() == np.float64(b[key]).tobytes(), (args, key)
     c.reset()
     py.reset()
-    assert c.step(50.0, 0.0, 49.5, 2000.0)["torque_cmd"] == py.step(50.0, 0.0, 49.5, 2000.0)["torque_cmd"]
+    offered = dict(omega_ref=50.0, domega_ref=0.0, omega_meas=49.5, fx_max=2000.0, load_model=0.0)
+    assert c.step(**offered)["torque_cmd"] == py.step(**offered)["torque_cmd"]
 
 
 def test_full_dlc_traces_are_bit_identical(build):
     duration = closedloop.scenario_duration("dlc", CFG, quick=False)
     assert duration == pytest.approx(30.0)
-    res = closedloop.run_closed_loop("dlc", CFG, {"f64": build}, ("f64",), duration)
+    res = closedloop.run_closed_loop(DEFAULT, "dlc", CFG, {"f64": build}, ("f64",), duration)
     cmp = res.f64["comparison"]
     assert cmp["identical"], cmp
     assert cmp["samples"] == int(round(duration / CFG.controller.sample_time))
@@ -44,8 +54,19 @@ def test_full_dlc_traces_are_bit_identical(build):
 
 @pytest.mark.parametrize("scenario", ["split-mu", "drive-cycle"])
 def test_scenario_windows_are_bit_identical(build, scenario):
-    res = closedloop.run_closed_loop(scenario, CFG, {"f64": build}, ("f64",), 3.0)
+    res = closedloop.run_closed_loop(DEFAULT, scenario, CFG, {"f64": build}, ("f64",), WINDOW)
     assert res.f64["comparison"]["identical"], res.f64["comparison"]
+
+
+@pytest.mark.parametrize("scenario", suite.SCENARIO_NAMES)
+@pytest.mark.parametrize("name", sorted(set(SPEED) - {DEFAULT.name}))
+def test_every_speed_controller_in_the_loop_is_bit_identical(name, scenario):
+    m = SPEED[name]
+    res = closedloop.run_closed_loop(m, scenario, CFG, {"f64": model_build(m, precisions=("f64",))},
+                                     ("f64",), WINDOW)
+    cmp = res.f64["comparison"]
+    assert cmp["identical"], cmp
+    assert cmp["samples"] == int(round(WINDOW / CFG.controller.sample_time))
 
 
 def test_a_one_bit_difference_in_a_trace_is_found():

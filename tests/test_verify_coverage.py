@@ -1,12 +1,17 @@
-"""Decision coverage: every select of the generated step taken both ways by the vector set."""
+"""Decision coverage: every select of every model's generated step taken both ways by
+its vector set (the default model's whole set; the others their reduced set)."""
 import numpy as np
 import pytest
 
-from dynogen.verify import cbuild, coverage, intervals
-from dynogen.verify.testing import config_and_params, generated_sources, interface
-from dynogen.verify.vectors import generate_vectors
+from dynogen import registry
+from dynogen.verify import cbuild, coverage, faults, instrument, intervals
+from dynogen.verify.suite import QUICK_SCALE
+from dynogen.verify.testing import (config_and_params, generated_sources, model_build,
+                                    model_vectors, params_of)
 
-CFG, PARAMS = config_and_params()
+DEFAULT = registry.get(registry.DEFAULT)
+MODELS = {m.name: m for m in registry.models()}
+CFG, PARAMS = config_and_params(DEFAULT)
 
 
 @pytest.fixture(scope="module")
@@ -16,31 +21,63 @@ def sources():
 
 @pytest.fixture(scope="module")
 def instrumented(sources):
-    return cbuild.build(sources, cbuild.DEFAULT_TOOLCHAIN, iface=interface(), instrument=True)
+    return model_build(DEFAULT, instrument=True)
 
 
 @pytest.fixture(scope="module")
 def vectors():
-    return generate_vectors(CFG)
+    return model_vectors(DEFAULT)
+
+
+_CAMPAIGNS: dict = {}
+
+
+def campaign(name, precision):
+    if (name, precision) not in _CAMPAIGNS:
+        m = MODELS[name]
+        vs = model_vectors(m, 1.0 if name == DEFAULT.name else QUICK_SCALE)
+        _CAMPAIGNS[(name, precision)] = coverage.campaign(model_build(m, instrument=True), vs,
+                                                          precision, params_of(m))
+    return _CAMPAIGNS[(name, precision)]
 
 
 @pytest.fixture(scope="module")
-def campaigns(instrumented, vectors):
-    return {p: coverage.campaign(instrumented, vectors, p, PARAMS) for p in ("f64", "f32")}
+def campaigns():
+    return {p: campaign(DEFAULT.name, p) for p in ("f64", "f32")}
 
 
 @pytest.mark.parametrize("precision", ["f64", "f32"])
-def test_every_select_is_taken_both_ways(campaigns, precision):
-    cov = campaigns[precision]
+@pytest.mark.parametrize("name", sorted(MODELS))
+def test_every_select_is_taken_both_ways(name, precision):
+    cov = campaign(name, precision)
     assert cov.passed, cov.summary()
     assert not cov.gaps() and not cov.errors
-    assert len(cov.selects) > 30
+    assert len(cov.selects) > (30 if name == DEFAULT.name else 10)
     # every run of the campaign is itself bit-identical to the reference
     assert cov.runs_equal, cov.runs
+    if name == DEFAULT.name:
+        assert len(cov.runs) == 4          # the configured parameters and three stress sets
+    # no select is dead either: even the strict gate, which accepts no exemption, passes
+    assert cov.infeasible() == []
+    strict = coverage.Coverage(cov.precision, cov.decisions, cov.steps, cov.file, cov.runs, strict=True)
+    assert strict.passed
+
+
+@pytest.mark.parametrize("precision", ["f64", "f32"])
+@pytest.mark.parametrize("name", [m.name for m in registry.speed_controllers()])
+def test_the_speed_controllers_decisions_are_all_there_and_covered(name, precision):
+    cats = campaign(name, precision).by_category()
+    for cat in ("torque saturation clamp", "dyno limit / adhesion band (32)",
+                "fault path: input range check / sanitising",
+                "fault/disabled path: run, or hold the state", "conditional integration (anti-windup)",
+                "status word bits"):
+        assert cat in cats, (cat, sorted(cats))
+        assert cats[cat]["both_ways"] == cats[cat]["selects"], (cat, cats[cat])
 
 
 @pytest.mark.parametrize("precision", ["f64", "f32"])
 def test_the_decisions_of_the_issue_are_all_there_and_covered(campaigns, precision):
+    """The default model (snpi-rbf): the SNPI-RBF's own decisions too."""
     cats = campaigns[precision].by_category()
     assert "other" not in cats, [d["code"] for d in campaigns[precision].selects if d["category"] == "other"]
     for name in ("tuning lock: gains inherited", "gain clamp [min, max]", "torque saturation clamp",
@@ -54,27 +91,15 @@ def test_the_decisions_of_the_issue_are_all_there_and_covered(campaigns, precisi
     assert lock and all(d["true"] and d["false"] for d in lock)
 
 
-@pytest.mark.parametrize("precision", ["f64", "f32"])
-def test_no_select_is_dead_or_one_way(campaigns, precision):
-    """The Gaussians of (25) use exp_neg, whose one clamp (the exponent at 50) the
-    argument can reach, so no select of the step is provably dead; even the strict gate,
-    which accepts no exemption, passes."""
-    cov = campaigns[precision]
-    assert cov.infeasible() == []
-    strict = coverage.Coverage(cov.precision, cov.decisions, cov.steps, cov.file, cov.runs, strict=True)
-    assert strict.passed
-
-
 def test_counts_match_an_independent_count_from_the_reference(instrumented, vectors):
     """The tuning-lock select count equals the steps where the Python reference runs
     (valid, enabled) and |e| > lock_error: the instrumentation counts the real thing."""
-    from dynogen.verify.backtoback import input_validity
     from dynogen.verify.reference import run_reference
 
     cov, _ = coverage.measure(instrumented, vectors, "f64")
-    ref = run_reference(vectors, "f64", params=PARAMS)
+    ref = run_reference(DEFAULT, vectors, "f64", params=PARAMS)
     locked = (ref.outputs["status"] & 1) != 0
-    valid, enabled = input_validity(vectors, "f64", PARAMS)
+    valid, enabled = faults.input_validity(DEFAULT, vectors, "f64", PARAMS)
     run = valid & enabled
     # the run-or-hold decision (a select per state element, or one `if`) is true exactly on
     # the steps where the reference runs: valid and enabled inputs
@@ -99,10 +124,13 @@ def test_a_vector_set_without_bad_values_fails_the_gate(instrumented, vectors):
     assert "NEVER" in cov.summary()
 
 
-def test_instrumentation_keeps_the_code_otherwise_unchanged(sources):
-    text = (sources.generated / "dynogen_ctrl_f64.c").read_text()
-    new, decisions = coverage.instrument_source(text, "f64")
-    assert len(decisions) > 60
+@pytest.mark.parametrize("name", sorted(MODELS))
+def test_instrumentation_keeps_the_code_otherwise_unchanged(sources, name):
+    m = MODELS[name]
+    text = sources.source(m, "f64").read_text()
+    new, decisions = instrument.instrument_source(text, "f64", m.c_prefix)
+    hit = f"{m.c_prefix}_cov_hit_f64("
+    assert len(decisions) > (60 if name == DEFAULT.name else 20)
     changed = [d["line"] for d in decisions]
     old_lines, new_lines = text.split("\n"), new.split("\n")
     prologue = len(new_lines) - len(old_lines)
@@ -111,8 +139,8 @@ def test_instrumentation_keeps_the_code_otherwise_unchanged(sources):
     for i, ln in enumerate(old_lines):
         j = i if i <= first_inc else i + prologue
         if (i + 1) in changed:
-            assert "dynogen_cov_hit_f64(" in new_lines[j]
-            assert new_lines[j].replace("dynogen_cov_hit_f64(", "").count("(") == ln.count("(")
+            assert hit in new_lines[j]
+            assert new_lines[j].replace(hit, "").count("(") == ln.count("(")
         else:
             assert new_lines[j] == ln
 

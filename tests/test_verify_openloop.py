@@ -1,7 +1,10 @@
-"""Open-loop back-to-back: generated C against the Python reference, 0 ULP.
+"""Open-loop back-to-back: every model's generated C against its Python reference, 0 ULP.
 
-The vector set of dynogen.verify.vectors, plus hypothesis strategies over the
-operating ranges of the three scenarios, the decision boundaries and bad values.
+The default model (snpi-rbf) on its whole vector set, plus hypothesis strategies over the
+operating ranges of the three scenarios, the decision boundaries and bad values; every
+other registered model on its reduced vector set (the one `dynogen verify --quick`
+uses; `dynogen verify --model all` runs the whole sets): f64 and f32, gcc and clang at
+-O0/-O2/-O3, the fault-handling check.
 """
 import math
 import re
@@ -11,17 +14,26 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from dynogen.verify import backtoback, cbuild
-from dynogen.verify.reference import compare_results, run_reference, step_labeler
-from dynogen.verify.testing import config_and_params, generated_sources, interface, perturbed_copy
-from dynogen.verify.vectors import (INPUT_NAMES, NAN_PATTERNS, VectorSet, exact_difference_pair,
-                                    generate_vectors)
+from dynogen import registry
+from dynogen.verify import backtoback, cbuild, faults
+from dynogen.verify.reference import compare_results, initial_state_row, run_reference, step_labeler
+from dynogen.verify.suite import QUICK_SCALE
+from dynogen.verify.testing import (config_and_params, generated_sources, layout, model_build,
+                                    model_vectors, params_of, perturbed_copy)
+from dynogen.verify.vectors import NAN_PATTERNS, VectorSet, exact_difference_pair
 
-CFG, PARAMS = config_and_params()
+DEFAULT = registry.get(registry.DEFAULT)
+MODELS = {m.name: m for m in registry.models()}
+SPEED = [m.name for m in registry.speed_controllers()]
+CFG, PARAMS = config_and_params(DEFAULT)
 LOCK = PARAMS["lock_error"]
 TORQUE_MAX = PARAMS["torque_max"]
 LEVER = PARAMS["adhesion_lever"]
 OMEGA_LIMIT = PARAMS["omega_limit"]
+
+
+def _scale(name):
+    return 1.0 if name == DEFAULT.name else QUICK_SCALE
 
 
 @pytest.fixture(scope="module")
@@ -30,55 +42,100 @@ def sources():
 
 
 @pytest.fixture(scope="module")
-def build(sources):
-    return cbuild.build(sources, cbuild.DEFAULT_TOOLCHAIN, iface=interface())
+def build():
+    return model_build(DEFAULT)
 
 
 @pytest.fixture(scope="module")
 def vectors():
-    return generate_vectors(CFG)
+    return model_vectors(DEFAULT)
+
+
+_REFERENCES: dict = {}
+
+
+def reference(name, precision):
+    if (name, precision) not in _REFERENCES:
+        m = MODELS[name]
+        _REFERENCES[(name, precision)] = run_reference(m, model_vectors(m, _scale(name)), precision,
+                                                       params=params_of(m))
+    return _REFERENCES[(name, precision)]
 
 
 @pytest.fixture(scope="module")
-def references(vectors):
-    return {p: run_reference(vectors, p, params=PARAMS) for p in ("f64", "f32")}
+def references():
+    return {p: reference(DEFAULT.name, p) for p in ("f64", "f32")}
 
 
 @pytest.mark.parametrize("precision", ["f64", "f32"])
-def test_vector_set_is_bit_identical(build, vectors, references, precision):
-    ol = backtoback.open_loop(build, vectors, precision, references[precision])
+@pytest.mark.parametrize("name", sorted(MODELS))
+def test_vector_set_is_bit_identical(name, precision):
+    m = MODELS[name]
+    b, vs = model_build(m), model_vectors(m, _scale(name))
+    ol = backtoback.open_loop(b, vs, precision, reference(name, precision))
     assert ol.equal, ol.comparison.summary()
     assert ol.comparison.max_ulp == 0
-    n_signals = len(build.iface.outputs) + len(build.iface.elements("state"))
+    n_signals = len(b.layout.outputs) + len(b.layout.state_elements)
     assert len(ol.comparison.signals) == n_signals
-    assert all(s.values == vectors.n_steps for s in ol.comparison.signals)
+    assert all(s.values == vs.n_steps for s in ol.comparison.signals)
+    if name == DEFAULT.name:
+        assert vs.n_steps > 14000 and n_signals == 73
 
 
 @pytest.mark.parametrize("precision", ["f64", "f32"])
-def test_compiler_matrix_gives_the_same_bits(sources, vectors, references, precision):
-    builds = cbuild.build_matrix(sources, (precision,), interface())
-    m = backtoback.compiler_matrix(builds, vectors, precision, references[precision])
-    assert set(m["toolchains"]) == {tc.name for tc in cbuild.MATRIX}
-    for name, row in m["toolchains"].items():
-        assert row["equal_to_reference"], (name, row["summary"])
-        assert row["same_bytes_as"] == "gcc -O0", name
-    assert m["all_equal"]
+@pytest.mark.parametrize("name", sorted(MODELS))
+def test_compiler_matrix_gives_the_same_bits(name, precision):
+    m = MODELS[name]
+    builds = cbuild.build_matrix(m, generated_sources(), (precision,), layout(m))
+    m_ = backtoback.compiler_matrix(builds, model_vectors(m, _scale(name)), precision,
+                                    reference(name, precision))
+    assert set(m_["toolchains"]) == {tc.name for tc in cbuild.MATRIX}
+    for tc, row in m_["toolchains"].items():
+        assert row["equal_to_reference"], (tc, row["summary"])
+        assert row["same_bytes_as"] == "gcc -O0", tc
+    assert m_["all_equal"]
 
 
 @pytest.mark.parametrize("precision", ["f64", "f32"])
-def test_fault_behaviour_on_the_vector_set(build, vectors, precision):
-    """input_guard: NaN/Inf/out of range -> INPUT_FAULT alone, +0.0 torque, state held;
-    no NaN/Inf in any state or output; recovery on the next valid sample."""
-    got = backtoback.run_c(build, vectors, precision)
-    fb = backtoback.fault_behaviour(vectors, got, PARAMS)
+@pytest.mark.parametrize("name", sorted(MODELS))
+def test_fault_behaviour_on_the_vector_set(name, precision):
+    """NaN/Inf/out of range -> INPUT_FAULT alone, +0.0 torque, state held; no NaN/Inf in
+    any state or output; recovery on the next valid sample; disabled: DISABLED alone."""
+    m = MODELS[name]
+    vs = model_vectors(m, _scale(name))
+    got = model_build(m).run(vs, precision)
+    fb = faults.fault_behaviour(m, vs, got, params_of(m), initial_state_row(m, params_of(m), precision))
     assert fb["passed"], fb
-    assert fb["fault_steps"] > 100 and fb["recovery_steps"] > 50 and fb["disabled_steps"] > 10
+    assert fb["contract"]["fault_bit"] == 8 and fb["contract"]["zero_output"] == "torque_cmd"
+    assert fb["every_input_made_invalid"]
+    assert fb["fault_steps"] == fb["fault_steps_ok"] > 100
+    assert fb["recovery_steps"] == fb["recovery_steps_ok"] > 50
+    assert fb["disabled_steps"] == fb["disabled_steps_ok"] > 10
+    if name == DEFAULT.name:
+        # the SNPI-RBF's network runs on every enabled step: each recovery updates the state
+        assert fb["recovery_steps_state_updated"] == fb["recovery_steps"]
+
+
+def test_a_held_state_on_recovery_or_a_wrong_fault_output_fails_the_check(build, vectors):
+    got = build.run(vectors, "f64")
+    init = initial_state_row(DEFAULT, PARAMS, "f64")
+    valid, _ = faults.input_validity(DEFAULT, vectors, "f64", PARAMS)
+    k = int(np.nonzero(~valid)[0][0])
+    bad = backtoback.Results(got.precision, got.output_names, got.output_kinds, got.state_names,
+                             {n: a.copy() for n, a in got.outputs.items()}, got.state.copy())
+    bad.outputs["torque_cmd"][k] = -0.0                  # the fault command must be +0.0
+    fb = faults.fault_behaviour(DEFAULT, vectors, bad, PARAMS, init)
+    assert not fb["passed"] and fb["first_bad_fault_step"]["step"] == k
+    bad = backtoback.Results(got.precision, got.output_names, got.output_kinds, got.state_names,
+                             {n: a.copy() for n, a in got.outputs.items()}, got.state.copy())
+    bad.outputs["status"][k + 1:] |= 8                   # never recovers
+    assert not faults.fault_behaviour(DEFAULT, vectors, bad, PARAMS, init)["passed"]
 
 
 def test_f32_against_f64_is_measured(build, vectors, references):
-    keep = backtoback.comparable_steps(vectors, PARAMS)
+    keep = faults.comparable_steps(DEFAULT, vectors, PARAMS)
     assert 0.5 * vectors.n_steps < keep.sum() < vectors.n_steps
-    got32 = backtoback.run_c(build, vectors, "f32")
+    got32 = build.run(vectors, "f32")
     dev = backtoback.f32_deviation(references["f64"], got32, keep)
     assert set(dev) == {name for name, _ in references["f64"].signals()}
     # a measured figure, not a tolerance: only sanity here (finite, not bit-identical)
@@ -93,9 +150,9 @@ def test_f32_against_f64_is_measured(build, vectors, references):
 def test_one_changed_constant_is_detected_with_the_first_mismatch(sources, vectors, references):
     # the first polynomial coefficient of exp() in (25), node 0, one ULP lower, in the f64 step
     # (1/ln2 would not do: it only sets the integer k and a 1-ULP change flips k rarely)
-    bad = perturbed_copy(sources, "dynogen_ctrl_f64.c", "= 0.16666666666666602 + ",
+    bad = perturbed_copy(sources, sources.source(DEFAULT, "f64").name, "= 0.16666666666666602 + ",
                          "= 0.16666666666666600 + ")
-    b = cbuild.build(bad, cbuild.DEFAULT_TOOLCHAIN, ("f64",), interface())
+    b = model_build(DEFAULT, precisions=("f64",), sources=bad)
     ol = backtoback.open_loop(b, vectors, "f64", references["f64"])
     assert not ol.equal
     wrong = ol.comparison.mismatching()
@@ -110,14 +167,15 @@ def test_one_changed_constant_is_detected_with_the_first_mismatch(sources, vecto
 
 def test_a_swapped_select_is_detected(sources, vectors, references):
     # kp = where(locked, kp(k-1), kp_tuned) with the operands swapped
-    text = (sources.generated / "dynogen_ctrl_f32.c").read_text()
-    pattern = re.compile(r"(dynogen_sel_f32\((\w+), |(\w+) \? )st_kp(, | : )(\w+)")
+    c_name = sources.source(DEFAULT, "f32").name
+    text = (sources.generated / c_name).read_text()
+    pattern = re.compile(r"((?:\w+_)?sel_f32\((\w+), |(\w+) \? )st_kp(, | : )(\w+)")
     line = next(ln for ln in text.splitlines() if pattern.search(ln) and "st_kp" in ln.split(" = ")[1])
     m = pattern.search(line)
     swapped = line.replace(m.group(0), f"{m.group(1)}{m.group(5)}{m.group(4)}st_kp")
     assert swapped != line
-    bad = perturbed_copy(sources, "dynogen_ctrl_f32.c", line, swapped)
-    b = cbuild.build(bad, cbuild.DEFAULT_TOOLCHAIN, ("f32",), interface())
+    bad = perturbed_copy(sources, c_name, line, swapped)
+    b = model_build(DEFAULT, precisions=("f32",), sources=bad)
     ol = backtoback.open_loop(b, vectors, "f32", references["f32"])
     assert not ol.equal
     assert "kp" in {s.name for s in ol.comparison.mismatching()}
@@ -184,10 +242,19 @@ def boundary_point(draw, precision):
     return [y + 0.5, 0.0, y, 2000.0, en]
 
 
+#: the columns of the points above: the signals a speed controller is offered
+COLUMNS = ("omega_ref", "domega_ref", "omega_meas", "fx_max", "enable", "load_model")
+
+
+def _with_load(point):
+    """A point of the strategies above with a model DM load (the feedforward's input)."""
+    return st.tuples(point, st.floats(-200.0, 200.0)).map(lambda pl: pl[0] + [pl[1]])
+
+
 @st.composite
 def bad_point(draw):
-    row = draw(operating_point())
-    for col in draw(st.sets(st.integers(0, 4), min_size=1, max_size=5)):
+    row = draw(_with_load(operating_point()))
+    for col in draw(st.sets(st.integers(0, 5), min_size=1, max_size=6)):
         row[col] = draw(BAD)
     return row
 
@@ -196,7 +263,7 @@ def bad_point(draw):
 def sequence(draw, precision):
     """A run of segments, each a point held for 1-40 samples (so gains drift into their
     clamps and the state is held and recovers around bad values)."""
-    point = operating_point() | boundary_point(precision) | bad_point()
+    point = _with_load(operating_point() | boundary_point(precision)) | bad_point()
     rows = []
     for _ in range(draw(st.integers(1, 8))):
         p = draw(point)
@@ -204,10 +271,12 @@ def sequence(draw, precision):
     return np.array(rows, dtype=np.float64)
 
 
-def _check(build, rows, precision):
-    vs = VectorSet(INPUT_NAMES, rows, [("hypothesis", rows.shape[0])])
-    ref = run_reference(vs, precision, params=PARAMS)
-    got = backtoback.run_c(build, vs, precision)
+def _check(name, rows, precision):
+    m = MODELS[name]
+    cols = [COLUMNS.index(s.name) for s in m.inputs]
+    vs = VectorSet(tuple(s.name for s in m.inputs), rows[:, cols], [("hypothesis", rows.shape[0])])
+    ref = run_reference(m, vs, precision, params=params_of(m))
+    got = model_build(m).run(vs, precision)
     cmp = compare_results(ref, got, step_labeler(vs))
     assert cmp.equal, cmp.summary() + f"\ninputs: {rows.tolist()}"
 
@@ -216,13 +285,15 @@ SETTINGS = settings(max_examples=120, deadline=None, derandomize=True, database=
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
 
+@pytest.mark.parametrize("name", SPEED)
 @SETTINGS
 @given(rows=sequence("f64"))
-def test_hypothesis_sequences_f64(build, rows):
-    _check(build, rows, "f64")
+def test_hypothesis_sequences_f64(name, rows):
+    _check(name, rows, "f64")
 
 
+@pytest.mark.parametrize("name", SPEED)
 @SETTINGS
 @given(rows=sequence("f32"))
-def test_hypothesis_sequences_f32(build, rows):
-    _check(build, rows, "f32")
+def test_hypothesis_sequences_f32(name, rows):
+    _check(name, rows, "f32")

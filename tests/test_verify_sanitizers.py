@@ -1,41 +1,48 @@
-"""ASan + UBSan (with float-divide-by-zero and float-cast-overflow) over the whole vector set."""
+"""ASan + UBSan (with float-divide-by-zero and float-cast-overflow) over every model's
+vector set (the default model's whole set, the others their reduced set)."""
 import re
 
 import pytest
 
+from dynogen import registry
 from dynogen.verify import sanitize
-from dynogen.verify.reference import run_reference
-from dynogen.verify.testing import config_and_params, generated_sources, perturbed_copy
-from dynogen.verify.vectors import generate_vectors
+from dynogen.verify.suite import QUICK_SCALE
+from dynogen.verify.testing import config_and_params, generated_sources, model_vectors, params_of, \
+    perturbed_copy
 
-CFG, PARAMS = config_and_params()
+DEFAULT = registry.get(registry.DEFAULT)
+MODELS = {m.name: m for m in registry.models()}
+CFG, PARAMS = config_and_params(DEFAULT)
 
 
 @pytest.fixture(scope="module")
 def vectors():
-    return generate_vectors(CFG)
+    return model_vectors(DEFAULT)
 
 
 @pytest.mark.parametrize("precision, cc", [("f64", "gcc"), ("f32", "gcc"), ("f64", "clang"),
                                            ("f32", "clang")])
-def test_whole_vector_set_is_clean_and_bit_identical(vectors, precision, cc):
-    ref = run_reference(vectors, precision, params=PARAMS)
-    res = sanitize.run_sanitized(generated_sources(), vectors, precision, cc, ref, PARAMS, CFG)
+@pytest.mark.parametrize("name", sorted(MODELS))
+def test_whole_vector_set_is_clean_and_bit_identical(name, precision, cc):
+    m = MODELS[name]
+    vs = model_vectors(m, 1.0 if name == DEFAULT.name else QUICK_SCALE)
+    res = sanitize.run_sanitized(m, generated_sources(), vs, precision, cc, None, params_of(m))
     assert "-fsanitize=address,undefined,float-divide-by-zero,float-cast-overflow" in res["flags"]
     assert res["exit_status"] == 0, res["sanitizer_output"]
     assert res["sanitizer_output"].strip() == ""
     assert res["clean"]
     assert res["bit_identical_to_reference"], res.get("comparison")
-    assert res["steps"] == vectors.n_steps
+    assert res["steps"] == vs.n_steps
 
 
 def test_a_division_by_zero_is_caught(vectors):
     src = generated_sources()
-    text = (src.generated / "dynogen_ctrl_f64.c").read_text()
+    c_name = src.source(DEFAULT, "f64").name
+    text = (src.generated / c_name).read_text()
     line = next(ln for ln in text.splitlines() if re.search(r"= \w+ / par_rbf_speed_scale;", ln))
-    bad = perturbed_copy(src, "dynogen_ctrl_f64.c", line,
+    bad = perturbed_copy(src, c_name, line,
                          line.replace("/ par_rbf_speed_scale;", "/ (par_rbf_speed_scale - par_rbf_speed_scale);"))
-    res = sanitize.run_sanitized(bad, vectors.head(1500), "f64", "gcc", None, PARAMS, CFG)
+    res = sanitize.run_sanitized(DEFAULT, bad, vectors.head(1500), "f64", "gcc", None, PARAMS)
     assert not res["clean"]
     assert res["exit_status"] != 0
     assert "division by zero" in res["sanitizer_output"]
@@ -43,7 +50,22 @@ def test_a_division_by_zero_is_caught(vectors):
 
 def test_an_out_of_bounds_read_is_caught(vectors):
     src = generated_sources()
-    bad = perturbed_copy(src, "dynogen_ctrl_f64.c", "S->state.w[0];", "S->state.w[0 - 1 + 1 * 1 - 1 + 6 * 12];")
-    res = sanitize.run_sanitized(bad, vectors.head(100), "f64", "gcc", None, PARAMS, CFG)
+    bad = perturbed_copy(src, src.source(DEFAULT, "f64").name, "S->state.w[0];",
+                         "S->state.w[0 - 1 + 1 * 1 - 1 + 6 * 12];")
+    res = sanitize.run_sanitized(DEFAULT, bad, vectors.head(100), "f64", "gcc", None, PARAMS)
     assert not res["clean"]
     assert "AddressSanitizer" in res["sanitizer_output"] or "out of bounds" in res["sanitizer_output"]
+
+
+def test_the_runner_refuses_another_models_vectors(tmp_path):
+    """The runner checks the vector file's column names against the model's inputs."""
+    import subprocess
+
+    from dynogen.verify.testing import layout
+    from dynogen.verify.vectors import write_vectors
+
+    other = next(m for m in MODELS.values() if [s.name for s in m.inputs] != [s.name for s in DEFAULT.inputs])
+    exe = sanitize.build_standalone(generated_sources(), layout(DEFAULT), "f64", tmp_path, flags=("-O0",))
+    vec = write_vectors(tmp_path / "v.dgv", model_vectors(other, QUICK_SCALE).head(10), "f64")
+    proc = subprocess.run([str(exe), str(vec), str(tmp_path / "r.dgr")], capture_output=True, text=True)
+    assert proc.returncode == 2 and "vector file" in proc.stderr

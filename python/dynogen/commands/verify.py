@@ -1,4 +1,4 @@
-"""`dynogen verify`: back-to-back verification of the generated C against the reference."""
+"""`dynogen verify`: back-to-back verification of a model's generated C against its reference."""
 from __future__ import annotations
 
 import argparse
@@ -8,33 +8,39 @@ from pathlib import Path
 HELP = "prove the generated C equal to the Python reference, bit for bit"
 
 DESCRIPTION = """\
-Generate the controller C from the reference model (or take it from --c-dir), build it
-with cffi (-std=c99 -ffp-contract=off -fno-fast-math; gcc and clang at -O0, -O2,
--O3), and compare it with the Python reference:
-  open loop    every output and state element of every step of the vector set, by
-               ULP distance (f64 against the float reference, f32 against the
-               float32 reference: 0 ULP each), for every compiler and level;
+Generate a registered model's C from its reference model (default: {default};
+--model all: every model; `dynogen models` lists them) or take it from
+--c-dir, build it with cffi (-std=c99 -ffp-contract=off -fno-fast-math; gcc and clang
+at -O0, -O2, -O3), and compare it with the Python reference:
+  open loop    every output and state element of every step of the model's vector
+               set, by ULP distance (f64 against the float reference, f32 against
+               the float32 reference: 0 ULP each), for every compiler and level;
                input-fault behaviour; decision coverage (every select of the
                generated step taken both ways); ASan + UBSan run;
-  closed loop  the three scenarios with the C controller in the loop: f64 traces
-               identical to the run with the Python controller, f32 metrics within
-               the paper's targets.
-Writes verify.json and report.md (with PNG figures) into --out, whole or not at all,
-and prints the report's path.
+  closed loop  speed controllers only: the three scenarios with the C in the loop:
+               f64 traces identical to the run with the Python reference, f32
+               meeting every target the f64 run meets.
+Writes verify.json and report.md (one section per model, with PNG figures) into
+--out, whole or not at all, and prints the report's path.
 
 exit status: 0 equivalent; 1 not equivalent (the report says where) or the C could
-not be built; 2 bad configuration or usage."""
+not be built; 2 bad configuration, unknown model or usage."""
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("verify", help=HELP, description=DESCRIPTION,
+    from .. import registry
+
+    p = subparsers.add_parser("verify", help=HELP, description=DESCRIPTION.format(default=registry.DEFAULT),
                               formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--model", metavar="NAME", default=None,
+                   help=f"registered model to verify, or 'all' (default: {registry.DEFAULT}; "
+                        "see `dynogen models`)")
     p.add_argument("--config", metavar="FILE", type=Path, default=None,
                    help="bench configuration TOML (default: the shipped bench.toml)")
     p.add_argument("--precision", choices=("f64", "f32", "all"), default="all",
                    help="which variant to verify (default: all)")
     p.add_argument("--c-dir", metavar="DIR", type=Path, default=None,
-                   help="verify the C in DIR (dynogen_ctrl_*.c/.h as written by dynogen codegen; "
+                   help="verify the C in DIR (the model's files as written by dynogen codegen; "
                         "dynogen_math.* from DIR, its parent or c_src/) instead of generating it")
     p.add_argument("--quick", action="store_true",
                    help="a quarter of the vector set and the first seconds of each scenario "
@@ -49,12 +55,18 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from .. import registry
     from ..config import load_config
     from ..verify import cbuild
     from ..verify.report import write_report
     from ..verify.suite import Progress, verify
     from .output import staged_output
 
+    try:
+        models = registry.select(args.model or registry.DEFAULT)
+    except registry.UnknownModel as exc:
+        print(f"dynogen verify: {exc}", file=sys.stderr)
+        return 2
     cfg = load_config(args.config)            # ConfigError -> exit 2 (cli.main)
     if args.jobs is not None and args.jobs < 1:
         print(f"dynogen verify: --jobs {args.jobs} must be at least 1", file=sys.stderr)
@@ -66,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
     progress = Progress(True)
     try:
         with staged_output(args.out) as out:
-            result = verify(cfg, precisions, args.c_dir, args.quick, args.config,
+            result = verify(cfg, models, precisions, args.c_dir, args.quick, args.config,
                             jobs=min(args.jobs, 6) if args.jobs else None,
                             strict_coverage=args.strict_coverage, progress=progress)
             progress("writing verify.json, report.md and the figures")

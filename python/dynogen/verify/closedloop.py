@@ -1,8 +1,11 @@
-"""Closed-loop back-to-back: the scenarios with the generated C controller in the loop.
+"""Closed-loop back-to-back: the scenarios with a speed-controller model's C in the loop.
 
-`CController` wraps one instance of the C controller (a cffi build, `cbuild`) in the
-interface `scenarios.simulate` expects from a controller - `step(omega_ref,
-domega_ref, omega_meas, fx_max, enable) -> dict of outputs`, the same as
+Takes a model of role "speed-controller", its builds and the configuration; gives
+per scenario the trace comparison and the metrics.
+
+`CController` wraps one instance of the model's C (a cffi build, `cbuild`) in the
+interface `scenarios.simulate` expects from a controller - `step(**signals) -> dict of
+outputs`, taking the signals the model declares as inputs, the same as
 `controller.ControllerRunner` - so the unchanged simulation loop (plant in Python)
 runs with C in it: one instance per side, state in the C instance struct, inputs
 converted to the precision by C's own conversion (double -> float rounds to nearest,
@@ -11,11 +14,11 @@ as numpy.float32 does in the f32 reference).
 `compare_traces` compares two traces column by column, bit for bit (NaN equal only
 to the same NaN bits, -0.0 and +0.0 distinct), and reports the first differing
 sample of each column with both values. For f64 the trace with C in the loop must
-equal the trace with the Python controller in every column; for f32 the closed-loop
-metrics must meet the paper's targets (`scenarios.metrics.targets_met`, the one
-per-scenario target policy), and a window
-of each scenario is also compared bit for bit with the float32 Python reference in
-the loop.
+equal the trace with the model's Python reference in every column; for f32 the
+closed-loop metrics must meet every target (`scenarios.metrics.targets_met`, the one
+per-scenario target policy) that the f64 run meets (the SNPI-RBF meets all of the
+paper's; a baseline may miss some in f64 and f32 alike), and a window of each scenario
+is also compared bit for bit with the float32 Python reference in the loop.
 """
 from __future__ import annotations
 
@@ -24,30 +27,30 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import cbuild
+from .cbuild import Build
 
 from ..scenarios.metrics import (FIGURE_REASONS, FIRST_LAUNCH_END, TARGET_FIGURES,  # noqa: F401
                                  UNGATED, gated_targets_met, speed_error_after, targets_met)
 
 
 class CController:
-    """One C controller instance with the `ControllerRunner.step` interface."""
+    """One C instance of a model with the `ControllerRunner.step` interface: it takes
+    the signals it declares as inputs from those the plant offers."""
 
-    def __init__(self, build: cbuild.Build, precision: str, params: dict | None = None):
-        ffi, lib = build.ffi, build.lib
-        sfx = "_" + precision
+    def __init__(self, build: Build, precision: str, params: dict | None = None):
+        ffi = build.ffi
         self.precision = precision
         self._ffi = ffi
         self._params = build.new_params(precision, params) if params is not None \
             else build.params_pointer(precision)
-        self._s = ffi.new(f"dynogen_ctrl{sfx}_t *")
-        self._in = ffi.new(f"dynogen_ctrl_in{sfx}_t *")
-        self._out = ffi.new(f"dynogen_ctrl_out{sfx}_t *")
-        self._step = getattr(lib, f"dynogen_ctrl_step{sfx}")
-        self._reset = getattr(lib, f"dynogen_ctrl_reset{sfx}")
-        self._names = tuple(s.name for s in build.iface.outputs)
-        self._inputs = tuple(s.name for s in build.iface.inputs)
-        getattr(lib, f"dynogen_ctrl_init{sfx}")(self._s, self._params)
+        self._s = ffi.new(f"{build.ctype('', precision)} *")
+        self._in = ffi.new(f"{build.ctype('in', precision)} *")
+        self._out = ffi.new(f"{build.ctype('out', precision)} *")
+        self._step = build.fn("step", precision)
+        self._reset = build.fn("reset", precision)
+        self._names = build.layout.output_names
+        self._inputs = build.layout.input_names
+        build.fn("init", precision)(self._s, self._params)
 
     def reset(self) -> None:
         self._reset(self._s)
@@ -140,10 +143,10 @@ QUICK_SECONDS = {"dlc": 4.0, "split-mu": 3.0, "drive-cycle": 3.0}
 F32_WINDOW_SECONDS = 1.0
 
 
-def c_runs(name: str, cfg, builds: dict[str, cbuild.Build], precisions, duration: float,
+def c_runs(model, name: str, cfg, builds: dict[str, Build], precisions, duration: float,
            f32_window: float = F32_WINDOW_SECONDS, progress=None) -> dict:
-    """The C controller in the loop: f64 trace; f32 metrics, targets and the window
-    compared with the float32 Python reference in the loop."""
+    """The model's C in the loop: f64 trace; f32 metrics, targets and the window
+    compared with the model's float32 Python reference in the loop."""
     from ..controller import ControllerRunner
     from ..ops import FLOAT32
 
@@ -155,16 +158,16 @@ def c_runs(name: str, cfg, builds: dict[str, cbuild.Build], precisions, duration
     out: dict = {}
     if "f64" in precisions:
         b = builds["f64"]
-        say(f"closed loop {name} ({duration:g} s), f64 C controller in the loop")
+        say(f"{model.name}: closed loop {name} ({duration:g} s), f64 C in the loop")
         tr, m, sec = run_scenario(name, cfg, lambda side: CController(b, "f64"), duration, show)
         out["f64"] = {"trace": tr, "metrics": m, "seconds": sec}
     if "f32" in precisions:
         b = builds["f32"]
-        say(f"closed loop {name} ({duration:g} s), f32 C controller in the loop")
+        say(f"{model.name}: closed loop {name} ({duration:g} s), f32 C in the loop")
         tr, m, sec = run_scenario(name, cfg, lambda side: CController(b, "f32"), duration, show)
         window = min(duration, f32_window)
-        say(f"closed loop {name} (first {window:g} s), f32 Python reference in the loop")
-        tr_w, _m, _s = run_scenario(name, cfg, lambda side: ControllerRunner("snpi-rbf", cfg, FLOAT32),
+        say(f"{model.name}: closed loop {name} (first {window:g} s), f32 Python reference in the loop")
+        tr_w, _m, _s = run_scenario(name, cfg, lambda side: ControllerRunner(model, cfg, FLOAT32),
                                     window, False)
         n = len(tr_w["t"])
         cmp = compare_traces(tr_w, {k: v[:n] for k, v in tr.items()})
@@ -173,23 +176,30 @@ def c_runs(name: str, cfg, builds: dict[str, cbuild.Build], precisions, duration
     return out
 
 
-def python_run(name: str, cfg, duration: float, progress=None) -> dict:
-    """The f64 Python reference controller in the loop."""
+def python_run(model, name: str, cfg, duration: float, progress=None) -> dict:
+    """The model's f64 Python reference in the loop."""
     from ..controller import ControllerRunner
 
     if progress:
-        progress(f"closed loop {name} ({duration:g} s), Python controller in the loop")
-    tr, m, sec = run_scenario(name, cfg, lambda side: ControllerRunner("snpi-rbf", cfg), duration,
+        progress(f"{model.name}: closed loop {name} ({duration:g} s), Python reference in the loop")
+    tr, m, sec = run_scenario(name, cfg, lambda side: ControllerRunner(model, cfg), duration,
                               progress is not None)
     return {"trace": tr, "metrics": m, "seconds": sec}
 
 
+def same_targets(targets32: dict, targets64: dict) -> bool:
+    """The f32 run meets every gated target the f64 (Python) run meets."""
+    return all(t["met"] for key, t in targets32.items()
+               if t["gated"] and targets64.get(key, {}).get("met"))
+
+
 def combine(name: str, duration: float, c: dict, py: dict | None) -> ScenarioResult:
-    """The scenario's findings from the C runs and the Python run."""
+    """The scenario's findings from the C runs and the Python run (f64)."""
     res = ScenarioResult(name, duration)
+    t64 = targets_met(name, py["metrics"]) if py is not None else None
     if "f64" in c:
         if py is None:
-            raise ValueError("the f64 comparison needs the Python-controller run")
+            raise ValueError("the f64 comparison needs the Python run")
         cmp = compare_traces(py["trace"], c["f64"]["trace"])
         res.f64 = {"comparison": cmp, "seconds_c": round(c["f64"]["seconds"], 2),
                    "seconds_python": round(py["seconds"], 2),
@@ -199,19 +209,26 @@ def combine(name: str, duration: float, c: dict, py: dict | None) -> ScenarioRes
     if "f32" in c:
         m = c["f32"]["metrics"]
         targets = targets_met(name, m)
+        met = same_targets(targets, t64) if t64 is not None else gated_targets_met(targets)
         res.f32 = {"metrics": _brief(m), "targets": targets,
-                   "targets_met": gated_targets_met(targets) and bool(m["finite"]),
+                   "targets_met": bool(met and m["finite"]),
+                   "paper_targets_met": gated_targets_met(targets),
+                   "targets_met_by_f64": sorted(k for k, t in (t64 or {}).items()
+                                                if t["gated"] and t["met"]),
                    "seconds_c": round(c["f32"]["seconds"], 2),
                    "window_vs_float32_reference": c["f32"]["window"]}
         res.traces["f32_c"] = c["f32"]["trace"]
+        if py is not None and "f64_py" not in res.traces:
+            res.traces["f64_py"] = py["trace"]
     return res
 
 
-def run_closed_loop(name: str, cfg, builds: dict[str, cbuild.Build], precisions, duration: float,
+def run_closed_loop(model, name: str, cfg, builds: dict[str, Build], precisions, duration: float,
                     f32_window: float = F32_WINDOW_SECONDS, progress=None) -> ScenarioResult:
-    """One scenario, sequentially: f64 C vs Python controller (bit for bit), f32 C metrics."""
-    c = c_runs(name, cfg, builds, precisions, duration, f32_window, progress)
-    py = python_run(name, cfg, duration, progress) if "f64" in precisions else None
+    """One scenario, sequentially: f64 C vs the Python reference (bit for bit), f32 C
+    metrics against the targets the f64 run meets."""
+    c = c_runs(model, name, cfg, builds, precisions, duration, f32_window, progress)
+    py = python_run(model, name, cfg, duration, progress)
     return combine(name, duration, c, py)
 
 

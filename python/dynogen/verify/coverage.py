@@ -1,34 +1,23 @@
-"""Decision coverage of the generated C by a vector set.
+"""Decision coverage of a model's generated C by a vector set.
 
-Method: an instrumented build. The emitter writes one single-assignment statement
-per line, so every decision of the generated code is one line of one of these forms:
+Takes an instrumented build (`cbuild.build(..., instrument=True)`, whose source went
+through `instrument.instrument_source`), a vector set and the model's parameters; gives
+`Coverage`: per decision how often it went each way, judged by the gate below.
 
-    const float64_t t62 = dynogen_sel_f64(c61, t60, (-708.0));   a select: each
-    const float64_t t62 = c61 ? t60 : (-708.0);                  `ops.where`, fmin/fmax,
-                                                                 clamp, if_else
-    const bool c563 = dynogen_or_f64(c560, c562);                a condition
-    const bool c560 = (par_lock_error < t29);                    (logic, comparison)
-
-    if (c24) {                                                   a branch: the step
-                                                                 runs or holds the state
-(the emitter puts the `c ? a : b` itself into a small static helper, `dynogen_sel_*`,
-called once per select). `instrument_source` copies the generated source and wraps
-the condition of every select and every `if`, and the value of every `bool` local, in
-a counting call:
-
-    const float64_t t62 = dynogen_sel_f64(dynogen_cov_hit_f64(7u, c61), t60, (-708.0));
-
-The call returns its argument unchanged, so the instrumented controller computes the
-same bits (the coverage run is itself compared with the reference, 0 ULP). Each
-select counts how often its condition was true (first operand taken) and false
-(second operand taken).
+Method: an instrumented build (`instrument`): the condition of every select (each
+`ops.where`, fmin/fmax, clamp, if_else) and every `if` of the generated code, and the
+value of every `bool` local, pass through a counting call that returns them unchanged,
+so the instrumented model computes the same bits (each coverage run is itself compared
+with the reference, 0 ULP). Each select counts how often its condition was true (first
+operand taken) and false (second operand taken).
 
 The gate: every select and every `if` (both "selects" below) taken both ways by the
 vector set; one never taken one way fails the run. Conditions (comparisons and logic) are reported with their counts
 too; they are informative (many are only ever consumed by a select that is gated).
 Each decision is listed with its line in the generated file, its C text, the chain
-of model-source lines it came from (the emitter's comments) and a category (tuning
-lock, gain clamps, torque saturation, adhesion limit, fault paths, ...).
+of model-source lines it came from (the emitter's comments) and a category from the
+model-source line (for the speed controllers: tuning lock, gain clamps, torque
+saturation, adhesion limit, fault paths, ...; "other" where none applies).
 
 This counts executions of the generated source lines, independently of the compiler.
 gcov's branch counts of a --coverage build were the alternative; they cannot tell
@@ -42,17 +31,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-_SELECT = re.compile(r"^(?P<ind>\s*)const (?P<type>\w+) (?P<name>\w+) = "
-                     r"(?P<cond>[^?;]+?) \? (?P<a>[^?:;]+) : (?P<b>[^?:;]+);\s*$")
-_SELECT_CALL = re.compile(r"^(?P<ind>\s*)const (?P<type>\w+) (?P<name>\w+) = "
-                          r"(?P<fn>dynogen_sel[uc]?_f(?:32|64))\((?P<cond>[^,()]+), (?P<rest>[^;]+)\);\s*$")
-_BOOL = re.compile(r"^(?P<ind>\s*)const bool (?P<name>\w+) = (?P<expr>[^?;]+);\s*$")
-_COMMENT = re.compile(r"^\s*/\* (?P<text>.*) \*/\s*$")
-#: an emitter comment naming a model-source line: "[(eq) ]module.function line N: code"
-_ORIGIN = re.compile(r"^(?:\(\d+\)(?:-\(\d+\))?\s+)*[A-Za-z_]\w*\.[A-Za-z_]\w* line \d+")
-_IF = re.compile(r"^(?P<ind>\s*)if \((?P<cond>[^()]+)\) \{\s*$")
-_FUNC = re.compile(r"^void (?P<name>\w+)\(")
-
 #: (pattern in the origin chain, category); the first match wins
 CATEGORIES = (
     (r"elementary\.exp", "exp argument clamp (25)"),
@@ -65,11 +43,12 @@ CATEGORIES = (
     (r"torque_band", "dyno limit / adhesion band (32)"),
     (r"windup|xi = ops\.where", "conditional integration (anti-windup)"),
     (r"u = clamp", "torque saturation clamp"),
+    (r"switching = clamp", "sliding-mode switching sat(s / phi)"),
     (r"saturated = ", "status: saturated"),
     (r"adhesion_limited = ", "status: adhesion limited (32)"),
     (r"status_word|status = ", "status word bits"),
-    (r"where_tree\(run", "fault/disabled path: run, or hold the state"),
-    (r"outputs = ", "fault/disabled path: outputs zeroed"),
+    (r"where_tree\(run|new_state = \{.*ops\.where\(run", "fault/disabled path: run, or hold the state"),
+    (r"outputs = |ops\.where\(run, u, ", "fault/disabled path: outputs zeroed"),
     (r"run = ", "fault/disabled path: run = valid and enabled"),
     (r"enabled = ", "fault/disabled path: enable > 0.5"),
 )
@@ -83,109 +62,10 @@ def categorise(origin: list[str]) -> str:
     return "other"
 
 
-def instrument_source(text: str, precision: str) -> tuple[str, list[dict]]:
-    """(instrumented C text, decisions) for one generated controller source."""
-    sfx = "_" + precision
-    hit = f"dynogen_cov_hit{sfx}"
-    lines = text.split("\n")
-    decisions: list[dict] = []
-    out_lines: list[str] = []
-    stack: dict[int, str] = {}
-    function = ""
-    for lineno, line in enumerate(lines, start=1):
-        fm = _FUNC.match(line)
-        if fm:
-            function = fm.group("name")
-            stack = {}
-        cm = _COMMENT.match(line)
-        if cm:
-            ctext = cm.group("text")
-            depth = 0
-            while ctext.startswith("> "):
-                depth += 1
-                ctext = ctext[2:]
-            if _ORIGIN.match(ctext):          # other comments (sections, stores) are not origins
-                stack = {d: t for d, t in stack.items() if d < depth}
-                stack[depth] = ctext
-            out_lines.append(line)
-            continue
-        im = _IF.match(line)
-        if im:
-            ident = len(decisions)
-            origin = [stack[d] for d in sorted(stack)]
-            decisions.append({
-                "id": ident, "kind": "select", "form": "if", "line": lineno, "function": function,
-                "name": f"if@{lineno}", "code": line.strip(), "condition": im.group("cond").strip(),
-                "origin": origin, "category": categorise(origin)})
-            out_lines.append(f"{im.group('ind')}if ({hit}({ident}u, {im.group('cond')})) {{")
-            continue
-        sm = _SELECT.match(line)
-        cm_ = None if sm else _SELECT_CALL.match(line)
-        bm = None if (sm or cm_) else _BOOL.match(line)
-        if line.count("?") > 1 and not line.lstrip().startswith("/*"):
-            raise ValueError(f"line {lineno}: more than one '?' in a statement: {line.strip()}")
-        if sm or cm_ or bm:
-            ident = len(decisions)
-            origin = [stack[d] for d in sorted(stack)]
-            m = sm or cm_ or bm
-            decisions.append({
-                "id": ident, "kind": "condition" if bm else "select",
-                "form": "bool" if bm else "?:" if sm else "call", "line": lineno,
-                "function": function, "name": m.group("name"), "code": line.strip(),
-                "condition": (sm or cm_).group("cond").strip() if (sm or cm_) else m.group("name"),
-                "origin": origin, "category": categorise(origin),
-            })
-            if sm:
-                cond = sm.group("cond")
-                line = (f"{sm.group('ind')}const {sm.group('type')} {sm.group('name')} = "
-                        f"{hit}({ident}u, {cond}) ? {sm.group('a')} : {sm.group('b')};")
-            elif cm_:
-                line = (f"{cm_.group('ind')}const {cm_.group('type')} {cm_.group('name')} = "
-                        f"{cm_.group('fn')}({hit}({ident}u, {cm_.group('cond')}), {cm_.group('rest')});")
-            else:
-                line = f"{bm.group('ind')}const bool {bm.group('name')} = {hit}({ident}u, {bm.group('expr')});"
-        out_lines.append(line)
-    n = max(1, len(decisions))
-    prologue = f"""
-/* ---- decision-coverage instrumentation (dynogen.verify.coverage) ---- */
-static uint64_t dynogen_cov_counts{sfx}[{2 * n}u];
-static bool {hit}(uint32_t id, bool c);
-uint32_t dynogen_cov_size{sfx}(void);
-void dynogen_cov_read{sfx}(uint64_t *counts);
-void dynogen_cov_clear{sfx}(void);
-static bool {hit}(uint32_t id, bool c)
-{{
-    dynogen_cov_counts{sfx}[(2u * id) + (c ? 1u : 0u)] += 1u;
-    return c;
-}}
-uint32_t dynogen_cov_size{sfx}(void)
-{{
-    return {len(decisions)}u;
-}}
-void dynogen_cov_read{sfx}(uint64_t *counts)
-{{
-    uint32_t i;
-    for (i = 0u; i < {2 * n}u; i++) {{
-        counts[i] = dynogen_cov_counts{sfx}[i];
-    }}
-}}
-void dynogen_cov_clear{sfx}(void)
-{{
-    uint32_t i;
-    for (i = 0u; i < {2 * n}u; i++) {{
-        dynogen_cov_counts{sfx}[i] = 0u;
-    }}
-}}
-"""
-    # after the last #include
-    last_inc = max(i for i, ln in enumerate(out_lines) if ln.startswith("#include"))
-    out_lines.insert(last_inc + 1, prologue)
-    return "\n".join(out_lines), decisions
-
-
 def parameter_variants(params: dict) -> list[tuple[str, str, dict]]:
-    """The parameter sets of the coverage campaign: the configured one, and two
-    stress variants that make the configuration-dependent decisions reachable.
+    """The parameter sets of the coverage campaign: the configured one, and the stress
+    variants whose parameters the model has (a variant is chosen by the parameter
+    names it changes, so any model with them gets it).
 
     The generated C takes its parameters at run time (the instance struct), so the
     same code runs with every set; each run is compared with the reference too.
@@ -199,21 +79,23 @@ def parameter_variants(params: dict) -> list[tuple[str, str, dict]]:
       the initial gains.
     The report lists the decisions that only the variants take both ways.
     """
-    m = len(params["b_initial"])
-    floor = params["rbf_base_width_min"]
-    ki_max = 1.25 * params["ki_initial"] if params["ki_initial"] > 0 else 1.0
-    return [
-        ("configured", "the configuration's parameters (Table III)", params),
-        ("finite-ki-max, raised width floor",
-         f"ki_max = {ki_max:g}, rbf_base_width_min = {50 * floor:g}",
-         dict(params, ki_max=ki_max, rbf_base_width_min=50 * floor)),
-        ("narrow RBF at the width floor",
-         f"b_initial = {floor:g} for all {m} nodes, ki_max = {ki_max:g}",
-         dict(params, b_initial=(floor,) * m, ki_max=ki_max)),
-        ("gain floors above the initial gains",
-         f"kp_min = {2 * params['kp_initial']:g}, ki_min = {2 * params['ki_initial']:g}",
-         dict(params, kp_min=2 * params["kp_initial"], ki_min=2 * params["ki_initial"])),
-    ]
+    out = [("configured", "the configuration's parameters", params)]
+    if {"ki_initial", "ki_max", "rbf_base_width_min"} <= set(params):
+        floor = params["rbf_base_width_min"]
+        ki_max = 1.25 * params["ki_initial"] if params["ki_initial"] > 0 else 1.0
+        out.append(("finite-ki-max, raised width floor",
+                    f"ki_max = {ki_max:g}, rbf_base_width_min = {50 * floor:g}",
+                    dict(params, ki_max=ki_max, rbf_base_width_min=50 * floor)))
+        if "b_initial" in params:
+            m = len(params["b_initial"])
+            out.append(("narrow RBF at the width floor",
+                        f"b_initial = {floor:g} for all {m} nodes, ki_max = {ki_max:g}",
+                        dict(params, b_initial=(floor,) * m, ki_max=ki_max)))
+    if {"kp_initial", "ki_initial", "ki_min"} <= set(params):
+        out.append(("gain floors above the initial gains",
+                    f"ki_min = {2 * params['ki_initial']:g}",
+                    dict(params, ki_min=2 * params["ki_initial"])))
+    return out
 
 
 @dataclass
@@ -313,43 +195,44 @@ class Coverage:
 
 def measure(build, vectors, precision: str, params: dict | None = None):
     """Run `vectors` through an instrumented build; (Coverage, C results)."""
-    from .backtoback import run_c
-
     if not build.instrumented:
         raise ValueError("decision coverage needs a build made with instrument=True")
-    lib = build.lib
-    getattr(lib, f"dynogen_cov_clear_{precision}")()
-    results = run_c(build, vectors, precision, params)
-    n = int(getattr(lib, f"dynogen_cov_size_{precision}")())
-    counts = np.zeros(2 * max(1, n), dtype=np.uint64)
-    getattr(lib, f"dynogen_cov_read_{precision}")(build.ffi.from_buffer("uint64_t[]", counts))
+    build.coverage_clear(precision)
+    results = build.run(vectors, precision, params)
+    counts = build.coverage_counts(precision)
     decisions = []
     for d in build.conditionals[precision]:
         d = dict(d)
+        d["category"] = categorise(d["origin"])
         d["false"] = int(counts[2 * d["id"]])
         d["true"] = int(counts[2 * d["id"] + 1])
         decisions.append(d)
-    cov = Coverage(precision, decisions, vectors.n_steps, f"dynogen_ctrl_{precision}.c")
+    cov = Coverage(precision, decisions, vectors.n_steps,
+                   build.sources.source(build.model, precision).name)
     return cov, results
 
 
 def campaign(build, vectors, precision: str, params: dict, strict: bool = False,
-             progress=None) -> Coverage:
+             progress=None, reference=None) -> Coverage:
     """Decision coverage of `vectors` over the parameter variants, summed; every run
-    also compared with the Python reference (0 ULP); never-taken ways checked
-    against the interval proof (`intervals.constant_conditions`)."""
+    also compared with the Python reference (0 ULP; `reference`: the run with the
+    configured parameters, if already made); never-taken ways checked against the
+    interval proof (`intervals.constant_conditions`)."""
     from . import intervals
     from .reference import compare_results, run_reference, step_labeler
 
-    text = (build.sources.generated / f"dynogen_ctrl_{precision}.c").read_text("utf-8")
-    proofs = intervals.constant_conditions(text, precision)
+    model = build.model
+    text = build.sources.source(model, precision).read_text("utf-8")
+    proofs = intervals.constant_conditions(text, precision, f"{model.c_prefix}_step_{precision}")
     total: Coverage | None = None
     runs = []
-    for name, description, pv in parameter_variants(params):
+    for i, (name, description, pv) in enumerate(parameter_variants(params)):
         if progress:
-            progress(f"{precision} decision coverage: {name}")
+            progress(f"{model.name} {precision}: decision coverage, {name} parameters")
         cov, got = measure(build, vectors, precision, pv)
-        cmp = compare_results(run_reference(vectors, precision, params=pv), got, step_labeler(vectors))
+        ref = reference if (i == 0 and reference is not None) else \
+            run_reference(model, vectors, precision, params=pv)
+        cmp = compare_results(ref, got, step_labeler(vectors))
         runs.append({"name": name, "parameters": description, "steps": vectors.n_steps,
                      "equal_to_reference": cmp.equal, "max_ulp": cmp.max_ulp,
                      "summary": cmp.summary(limit=2)})

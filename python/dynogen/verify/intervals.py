@@ -16,7 +16,7 @@ parameter values (every load is unconstrained: any real, +-inf or NaN):
     compare -> the set of possible truth values ({true}, {false} or both); NaN
                makes every ordered comparison false
 The statements are the emitter's one-operation-per-line forms (operators or its
-`dynogen_sel_*`/`and`/`or`/`not` helpers); anything else gives
+`<prefix>sel_*`/`and`/`or`/`not` helpers); anything else gives
 an unconstrained value, so the analysis can only fail to prove, never prove wrongly
 (and the coverage run cross-checks it: a decision proved constant but observed both
 ways is an error).
@@ -160,19 +160,23 @@ def compare(op: str, a: Iv, b: Iv) -> frozenset:
 
 _NUM = re.compile(r"^\(?(-?(?:\d+\.\d*|\.\d+|\d+)(?:e[-+]?\d+)?)f?\)?$")
 _IDENT = re.compile(r"^[A-Za-z_]\w*$")
-_CALL = re.compile(r"^dynogen_(?P<kind>sel|selu|selc|and|or|not)_f(?:32|64)\((?P<args>[^()]*(?:\([^()]*\)[^()]*)*)\)$")
+_CALL = re.compile(r"^(?:\w*_)?(?P<kind>sel|selu|selc|and|or|not)_f(?:32|64)\((?P<args>[^()]*(?:\([^()]*\)[^()]*)*)\)$")
 _DECL = re.compile(r"^\s*const (?P<type>\w+) (?P<name>\w+) = (?P<expr>.+);\s*$")
 
 
-def step_body(text: str, precision: str) -> list[str]:
-    """Lines of the step function body in a generated controller source."""
+def step_body(text: str, precision: str, function: str | None = None) -> list[str]:
+    """Lines of the step function body in a generated source: `function` (default: the
+    first `void <prefix>_step_<precision>(` of the file)."""
     lines = text.split("\n")
-    start = next(i for i, ln in enumerate(lines) if ln.startswith(f"void dynogen_ctrl_step_{precision}("))
+    head = re.compile(rf"^void {re.escape(function)}\(" if function else
+                      rf"^void \w+_step_{precision}\(")
+    start = next(i for i, ln in enumerate(lines) if head.match(ln))
     end = next(i for i in range(start, len(lines)) if lines[i] == "}")
     return lines[start:end]
 
 
-def analyse(text: str, precision: str) -> tuple[dict[str, Iv], dict[str, frozenset]]:
+def analyse(text: str, precision: str,
+            function: str | None = None) -> tuple[dict[str, Iv], dict[str, frozenset]]:
     """(real locals -> interval, bool locals -> possible values) of the step function."""
     dt = _DT[precision]
     reals: dict[str, Iv] = {}
@@ -219,7 +223,7 @@ def analyse(text: str, precision: str) -> tuple[dict[str, Iv], dict[str, frozens
                 lo = max(lo, other.lo, key=_key)
         return Iv(lo, hi, nan)
 
-    for line in step_body(text, precision):
+    for line in step_body(text, precision, function):
         m = _DECL.match(line)
         if not m:
             continue
@@ -275,11 +279,11 @@ def analyse(text: str, precision: str) -> tuple[dict[str, Iv], dict[str, frozens
     return reals, bools
 
 
-def constant_conditions(text: str, precision: str) -> dict[str, dict]:
+def constant_conditions(text: str, precision: str, function: str | None = None) -> dict[str, dict]:
     """bool locals of the step that are provably constant: name -> {value, why}."""
-    reals, bools = analyse(text, precision)
+    reals, bools = analyse(text, precision, function)
     out = {}
-    for line in step_body(text, precision):
+    for line in step_body(text, precision, function):
         m = _DECL.match(line)
         if not m or m.group("type") != "bool":
             continue

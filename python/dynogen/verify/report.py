@@ -1,4 +1,10 @@
-"""verify.json, report.md and the report's PNG figures from a `suite.Verification`."""
+"""verify.json, report.md and the report's PNG figures from a `suite.Verification`.
+
+Takes the findings; writes them. The report has a summary of every model, then one
+section per model (open loop, compiler matrix, f32 against f64, faults, decision
+coverage, sanitizers, closed loop for the speed controllers) with its figures, named
+`<model>_<figure>.png`.
+"""
 from __future__ import annotations
 
 import json
@@ -9,7 +15,8 @@ import numpy as np
 
 from .reference import NAN_MISMATCH, ulp_distance
 
-OPEN_LOOP_SIGNALS = ("torque_cmd", "kp", "ki", "dydu")
+#: real outputs drawn in the open-loop figure (the first ones of the model)
+PLOTTED_OUTPUTS = 4
 
 
 def _json_default(o):
@@ -52,16 +59,25 @@ def _plt():
     return plt
 
 
-def plot_open_loop(ref, got, vectors, precision: str, path: Path) -> Path:
+def _real_outputs(results) -> list[str]:
+    return [n for n, k in zip(results.output_names, results.output_kinds) if k == "f"][:PLOTTED_OUTPUTS]
+
+
+def plot_open_loop(ref, got, vectors, precision: str, path: Path, title: str = "") -> Path:
     plt = _plt()
-    fig, axes = plt.subplots(len(OPEN_LOOP_SIGNALS) + 1, 1, figsize=(11, 11), sharex=True)
+    names = _real_outputs(ref)
+    fig, axes = plt.subplots(len(names) + 1, 1, figsize=(11, 2.2 * (len(names) + 1) + 0.6),
+                             sharex=True, squeeze=False)
+    axes = axes[:, 0]
     steps = np.arange(ref.n_steps)
-    for ax, name in zip(axes, OPEN_LOOP_SIGNALS):
+    for ax, name in zip(axes, names):
         r, g = ref.outputs[name].astype(np.float64), got.outputs[name].astype(np.float64)
         ax.plot(steps, r, lw=2.2, color="0.65", label="Python reference")
         ax.plot(steps, g, lw=0.7, color="C3", label="generated C")
         ax.set_ylabel(name)
-        if name == "ki" and np.nanmax(np.abs(r)) > 0:
+        with np.errstate(invalid="ignore"):
+            fin = np.abs(r[np.isfinite(r)])
+        if fin.size and fin.max() > 1e4 * max(1e-30, float(np.median(fin)) or 1.0):
             ax.set_yscale("symlog", linthresh=1.0)
     axes[0].legend(loc="upper right", fontsize=8)
     worst = np.zeros(ref.n_steps, dtype=np.float64)
@@ -77,15 +93,15 @@ def plot_open_loop(ref, got, vectors, precision: str, path: Path) -> Path:
     for start in vectors.starts():
         for ax in axes:
             ax.axvline(start, color="0.9", lw=0.5, zorder=0)
-    fig.suptitle(f"Open loop, {precision}: reference against C, every output and state element "
-                 f"compared ({ref.n_steps} steps)")
+    fig.suptitle(f"{title}Open loop, {precision}: reference against C, every output and state "
+                 f"element compared ({ref.n_steps} steps)")
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return path
 
 
-def plot_ulp_histogram(histograms: dict, f32_vs_f64, path: Path) -> Path:
+def plot_ulp_histogram(histograms: dict, f32_vs_f64, path: Path, title: str = "") -> Path:
     plt = _plt()
     fig, axes = plt.subplots(1, 2 if f32_vs_f64 is not None else 1, figsize=(12, 4.2), squeeze=False)
     ax = axes[0][0]
@@ -100,12 +116,12 @@ def plot_ulp_histogram(histograms: dict, f32_vs_f64, path: Path) -> Path:
     ax.set_yscale("log")
     ax.set_xlabel("ULP distance C - reference")
     ax.set_ylabel("values")
-    ax.set_title("generated C against the Python reference")
+    ax.set_title(f"{title}generated C against the Python reference")
     ax.legend(fontsize=8)
     if f32_vs_f64 is not None:
         ref64, got32, valid = f32_vs_f64
         ax = axes[0][1]
-        for name in ("torque_cmd", "kp", "ki", "dydu"):
+        for name in _real_outputs(ref64):
             a = ref64.outputs[name][valid].astype(np.float32)
             b = got32.outputs[name][valid]
             with np.errstate(invalid="ignore", over="ignore"):
@@ -126,10 +142,10 @@ def plot_ulp_histogram(histograms: dict, f32_vs_f64, path: Path) -> Path:
     return path
 
 
-def plot_closed_loop(name: str, traces: dict, path: Path) -> Path:
+def plot_closed_loop(name: str, traces: dict, path: Path, title: str = "") -> Path:
     plt = _plt()
     fig, axes = plt.subplots(3, 1, figsize=(11, 8), sharex=True)
-    styles = {"f64_py": ("Python controller (f64)", "0.6", 2.4), "f64_c": ("C f64", "C3", 0.8),
+    styles = {"f64_py": ("Python reference (f64)", "0.6", 2.4), "f64_c": ("C f64", "C3", 0.8),
               "f32_c": ("C f32", "C0", 0.6)}
     for key, (label, color, lw) in styles.items():
         tr = traces.get(key)
@@ -149,25 +165,32 @@ def plot_closed_loop(name: str, traces: dict, path: Path) -> Path:
     axes[2].set_xlabel("t (s)")
     for ax in axes:
         ax.legend(fontsize=7, loc="upper right")
-    fig.suptitle(f"Closed loop {name}: C in the loop against the Python controller in the loop")
+    fig.suptitle(f"{title}Closed loop {name}: C in the loop against the Python reference in the loop")
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return path
 
 
-def write_figures(result, out: Path) -> list[str]:
-    names = []
-    for p in result.data.get("precisions", []):
-        key = f"openloop_{p}"
-        if key in result.plots:
-            ref, got, vectors = result.plots[key]
-            names.append(plot_open_loop(ref, got, vectors, p, out / f"{key}.png").name)
-    names.append(plot_ulp_histogram(result.data.get("ulp_histogram", {}), result.plots.get("f32_vs_f64"),
-                                    out / "ulp_histogram.png").name)
-    for key, traces in result.plots.items():
-        if key.startswith("closedloop_"):
-            names.append(plot_closed_loop(key[len("closedloop_"):], traces, out / f"{key}.png").name)
+def write_figures(result, out: Path) -> dict[str, list[str]]:
+    """Every model's figures; model -> file names."""
+    names: dict[str, list[str]] = {}
+    for model, plots in result.plots.items():
+        md = result.data["models"][model]
+        title = f"{model}: "
+        files = names.setdefault(model, [])
+        for p in md.get("precisions", []):
+            key = f"openloop_{p}"
+            if key in plots:
+                ref, got, vectors = plots[key]
+                files.append(plot_open_loop(ref, got, vectors, p, out / f"{model}_{key}.png",
+                                            title).name)
+        files.append(plot_ulp_histogram(md.get("ulp_histogram", {}), plots.get("f32_vs_f64"),
+                                        out / f"{model}_ulp_histogram.png", title).name)
+        for key, traces in plots.items():
+            if key.startswith("closedloop_"):
+                files.append(plot_closed_loop(key[len("closedloop_"):], traces,
+                                              out / f"{model}_{key}.png", title).name)
     return names
 
 
@@ -188,99 +211,134 @@ def _ulp(v) -> str:
     return "NaN mismatch" if v == int(NAN_MISMATCH) else str(v)
 
 
-def markdown(result, figures: list[str]) -> str:
+def markdown(result, figures: dict[str, list[str]]) -> str:
     d = result.data
     L: list[str] = []
     verdict = "EQUIVALENT" if result.equivalent else "NOT EQUIVALENT"
     L += [f"# dynogen verify: {verdict}", ""]
-    L += [f"dynogen {result.as_dict()['version']}, {d.get('mode')} run, precisions "
-          f"{', '.join(d.get('precisions', []))}; configuration: {d['config']['file']} "
-          f"(sha256 {d['config']['sha256'][:16]}...); C: {d['c_sources']['origin']}.", ""]
-    L += ["| check | passed |", "|---|---|"]
-    L += [f"| {k} | {_fmt(v)} |" for k, v in result.checks.items()]
+    L += [f"dynogen {result.as_dict()['version']}, {d.get('mode')} run, models "
+          f"{', '.join(d['models'])}, precisions {', '.join(d.get('precisions', []))}; "
+          f"configuration: {d['config']['file']} (sha256 {d['config']['sha256'][:16]}...); "
+          f"C: {d['c_sources']['origin']}.", ""]
+    L += ["| model | role | checks passed | failed |", "|---|---|---|---|"]
+    for name, md in d["models"].items():
+        checks = result.model_checks(name)
+        failed = [k for k, v in checks.items() if not v]
+        L.append(f"| {name} | {md['role']} | {len(checks) - len(failed)} of {len(checks)} | "
+                 f"{', '.join(failed) if failed else '-'} |")
     L.append("")
-
     L += ["## Build", "", f"Flags of every build: `{' '.join(d['build']['flags'])}` plus the "
           f"optimisation level; compilers: " + "; ".join(f"{k}: {v}" for k, v in d["build"]["compilers"].items())
-          + ". cffi API mode; structs declared from the controller's signal declarations and "
-            "checked against the generated header by cffi at compile time.", ""]
+          + ". cffi API mode, one extension per model with both precisions; structs declared "
+            "from the model's signal declarations and checked against the generated header by "
+            "cffi at compile time.", ""]
     L += ["| file | sha256 |", "|---|---|"]
-    L += [f"| {n} | `{h[:16]}...` |" for n, h in d["c_sources"]["files"].items()]
+    L += [f"| {n} | `{h[:16]}...` |" for n, h in d["c_sources"]["hand_written"].items()]
+    for md in d["models"].values():
+        L += [f"| {n} | `{h[:16]}...` |" for n, h in md["c_files"].items()]
+    L.append("")
+    for name, md in d["models"].items():
+        L += _model_section(result, name, md, figures.get(name, []))
+    L += ["## Timings", "", ", ".join(f"{k} {v}" for k, v in d.get("timings", {}).items()), ""]
+    return "\n".join(L) + "\n"
+
+
+def _model_section(result, name: str, md: dict, figures: list[str]) -> list[str]:
+    L: list[str] = []
+    checks = result.model_checks(name)
+    ok = bool(checks) and all(checks.values())
+    L += [f"## Model {name}: {'equivalent' if ok else '**NOT EQUIVALENT**'}", "",
+          f"C prefix `{md['c_prefix']}`, role {md['role']}, precisions {', '.join(md['precisions'])}.", ""]
+    L += ["| check | passed |", "|---|---|"]
+    L += [f"| {k} | {_fmt(v)} |" for k, v in checks.items()]
     L.append("")
 
-    v = d["vectors"]
-    L += ["## Vector set", "", f"{v['steps']} steps in {len(v['sequences'])} sequences (seed {v['seed']}, "
-          f"scale {v['scale']}); the state is reset at the start of each sequence.", ""]
+    v = md["vectors"]
+    L += [f"### {name}: vector set", "", f"{v['steps']} steps in {len(v['sequences'])} sequences "
+          f"(seed {v['seed']}, scale {v['scale']}; generator: {v['generator']}; columns "
+          f"{', '.join(v['columns'])}); the state is reset at the start of each sequence.", ""]
     L += ["| sequence | steps |", "|---|---|"] + [f"| {s['label']} | {s['steps']} |" for s in v["sequences"]]
     L.append("")
 
-    L += ["## Open loop: C against the Python reference", "",
+    L += [f"### {name}: open loop, C against the Python reference", "",
           "Every output and every state element after every step, by ULP distance (NaN equal only "
           "to the same NaN bits; -0.0 and +0.0 are 1 ULP apart).", ""]
-    precs = list(d["open_loop"])
+    precs = list(md["open_loop"])
     L += ["| signal | values | " + " | ".join(f"max ULP {p}" for p in precs) + " | first mismatch |",
           "|---|---|" + "---|" * len(precs) + "---|"]
-    first = d["open_loop"][precs[0]]["signals"]
-    for name in first:
+    first = md["open_loop"][precs[0]]["signals"]
+    for sig in first:
         cells, fm = [], ""
         for p in precs:
-            s = d["open_loop"][p]["signals"][name]
+            s = md["open_loop"][p]["signals"][sig]
             cells.append(_ulp(s["max_ulp"]))
             if s["first_mismatch"] and not fm:
                 m = s["first_mismatch"]
                 fm = (f"{p} step {m['step']} ({m.get('where', '')}): reference {m['reference']} "
                       f"({m['reference_bits']}), C {m['got']} ({m['got_bits']})")
-        L.append(f"| {name} | {first[name]['values']} | " + " | ".join(cells) + f" | {fm or '-'} |")
+        L.append(f"| {sig} | {first[sig]['values']} | " + " | ".join(cells) + f" | {fm or '-'} |")
     L.append("")
     for p in precs:
-        o = d["open_loop"][p]
+        o = md["open_loop"][p]
         L.append(f"- {p} ({o['toolchain']}): {o['values_compared']} values over {o['steps']} steps, "
                  f"max {_ulp(o['max_ulp'])} ULP, {'equal' if o['equal'] else 'NOT equal'}.")
     L.append("")
 
-    L += ["## Compiler matrix", ""]
-    for p, m in d["compiler_matrix"].items():
+    L += [f"### {name}: compiler matrix", ""]
+    for p, m in md["compiler_matrix"].items():
         L += [f"{p}:", "", "| toolchain | 0 ULP vs reference | max ULP | same bytes as |", "|---|---|---|---|"]
         L += [f"| {n} | {_fmt(r['equal_to_reference'])} | {_ulp(r['max_ulp'])} | {r['same_bytes_as'] or '**differs**'} |"
               for n, r in m["toolchains"].items()]
         L.append("")
 
-    if "f32_vs_f64" in d:
-        L += ["## f32 against f64 (measured, not a tolerance)", "", d["f32_vs_f64"]["note"] + ". "
-              "ulp32: binary32 ULPs between the f32 C value and the f64 reference rounded to binary32 (large where a value crosses zero); range: max |f64 value|.", "",
+    if "f32_vs_f64" in md:
+        L += [f"### {name}: f32 against f64 (measured, not a tolerance)", "", md["f32_vs_f64"]["note"] + ". "
+              "ulp32: binary32 ULPs between the f32 C value and the f64 reference rounded to binary32 "
+              "(large where a value crosses zero); range: max |f64 value|.", "",
               "| signal | max abs | max abs / range | median ulp32 | p99 ulp32 | max ulp32 | bit-equal share |",
               "|---|---|---|---|---|---|---|"]
-        for name, s in d["f32_vs_f64"]["signals"].items():
+        for sig, s in md["f32_vs_f64"]["signals"].items():
             if s.get("kind") != "real" or not s.get("values"):
                 if s.get("kind") == "uint32":
-                    L.append(f"| {name} | {s['steps_different']} of {s['values']} steps differ | | | | | |")
+                    L.append(f"| {sig} | {s['steps_different']} of {s['values']} steps differ | | | | | |")
                 continue
-            L.append(f"| {name} | {_fmt(s['max_abs'])} | {_fmt(s['max_abs_over_scale'])} | {_fmt(s['median_ulp32'])} | "
+            L.append(f"| {sig} | {_fmt(s['max_abs'])} | {_fmt(s['max_abs_over_scale'])} | {_fmt(s['median_ulp32'])} | "
                      f"{_fmt(s['p99_ulp32'])} | {s['max_ulp32']} | {_fmt(s['bit_equal_share'])} |")
         L.append("")
 
-    L += ["## Bad input and faults", "", d["fault_behaviour"], ""]
-    L += ["| precision | fault steps (ok) | disabled steps (ok) | recoveries (ok) | valid steps without fault flag | state finite | outputs finite |",
-          "|---|---|---|---|---|---|---|"]
-    for p, f in d["fault_handling"].items():
-        L.append(f"| {p} | {f['fault_steps']} ({f['fault_steps_ok']}) | {f['disabled_steps']} ({f['disabled_steps_ok']}) | "
-                 f"{f['recovery_steps']} ({f['recovery_steps_ok']}) | {f['valid_steps_without_fault_flag']} of "
-                 f"{f['valid_steps']} | {_fmt(f['state_always_finite'])} | {_fmt(f['outputs_always_finite'])} |")
+    L += [f"### {name}: bad input and faults", "", md["fault_behaviour"], ""]
+    L += ["| precision | invalid steps (ok) | per input | disabled steps (ok) | recoveries (ok) | "
+          "valid steps without fault flag | state finite | outputs finite | passed |",
+          "|---|---|---|---|---|---|---|---|---|"]
+    for p, f in md["fault_handling"].items():
+        per = ", ".join(f"{k} {v}" for k, v in f["invalid_steps_per_input"].items())
+
+        def opt(key, ok_key=None):
+            if key not in f:
+                return "-"
+            return f"{f[key]} ({f[ok_key]})" if ok_key else _fmt(f[key])
+        without = (f"{f['valid_steps_without_fault_flag']} of {f['valid_steps']}"
+                   if "valid_steps_without_fault_flag" in f else "-")
+        L.append(f"| {p} | {opt('fault_steps', 'fault_steps_ok') if 'fault_steps_ok' in f else f['fault_steps']} | "
+                 f"{per} | {opt('disabled_steps', 'disabled_steps_ok')} | "
+                 f"{opt('recovery_steps', 'recovery_steps_ok')} | {without} | "
+                 f"{opt('state_always_finite')} | {opt('outputs_always_finite')} | {_fmt(f['passed'])} |")
     L += ["", "Python and C agree on every one of these steps bit for bit (open-loop comparison above).", ""]
 
-    L += ["## Decision coverage", "",
+    L += [f"### {name}: decision coverage", "",
           "Method: an instrumented build counts, for every select of the generated step (each "
           "`ops.where`, clamp, fmin/fmax and if_else, written `c ? a : b` or as a call of the "
           "emitter's select helper) and every `if`, how often its condition was true (first "
           "operand / then-branch taken) and false, and the value of every `bool` local "
           "(comparisons and logic); \"selects\" below counts both kinds. "
           "The counts are summed over a campaign: the vector set with the configured parameters "
-          "and with stress parameter sets (the C takes its parameters at run time), each run also "
-          "compared with the reference. A select never taken one way fails the run, unless an "
-          "interval analysis of the C proves its condition constant for every input, state and "
-          "parameter value (dead code: listed below; `--strict-coverage` fails on it too).", ""]
-    for p, c in d["coverage"].items():
-        L += [f"### {p}: {'passed' if c['passed'] else '**FAILED**'}", "",
+          "and with the stress parameter sets that apply to the model (the C takes its parameters "
+          "at run time), each run also compared with the reference. A select never taken one way "
+          "fails the run, unless an interval analysis of the C proves its condition constant for "
+          "every input, state and parameter value (dead code: listed below; `--strict-coverage` "
+          "fails on it too).", ""]
+    for p, c in md["coverage"].items():
+        L += [f"#### {name} {p}: {'passed' if c['passed'] else '**FAILED**'}", "",
               f"{c['selects_both_ways']} of {c['selects']} selects taken both ways; "
               f"{c['selects_proved_infeasible']} proved infeasible one way; "
               f"{c['selects_not_covered']} not covered; {c['conditions_both_values']} of "
@@ -315,24 +373,28 @@ def markdown(result, figures: list[str]) -> str:
               for x in c["decisions"] if x["kind"] == "select"]
         L += ["", "</details>", ""]
 
-    L += ["## Sanitizers", "", "Standalone C runner of the vector file (no Python in the process).", "",
+    L += [f"### {name}: sanitizers", "", "Standalone C runner of the vector file (no Python in the process).", "",
           "| precision | compiler | steps | exit | sanitizer output | 0 ULP vs reference | clean |",
           "|---|---|---|---|---|---|---|"]
-    for p, by in d["sanitizers"].items():
+    for p, by in md["sanitizers"].items():
         for cc, s in by.items():
             L.append(f"| {p} | {s['compiler']} | {s['steps']} | {s['exit_status']} | "
                      f"{'none' if not s['sanitizer_output'].strip() else 'see verify.json'} | "
                      f"{_fmt(s.get('bit_identical_to_reference', False))} | {_fmt(s['clean'])} |")
-    if d["sanitizers"]:
-        any_s = next(iter(next(iter(d["sanitizers"].values())).values()))
+    if md["sanitizers"]:
+        any_s = next(iter(next(iter(md["sanitizers"].values())).values()))
         L += ["", f"Flags: `{' '.join(any_s['flags'])}`.", ""]
 
-    L += ["## Closed loop", ""]
-    for name, c in d.get("closed_loop", {}).items():
-        L += [f"### {name} ({c['duration_s']:g} s simulated)", ""]
+    if md.get("closed_loop"):
+        L += [f"### {name}: closed loop", "",
+              "f64: the model's C in the loop against its Python reference in the loop, every "
+              "trace column bit for bit. f32: the C in the loop meets every gated target the f64 "
+              "run meets, and its first samples equal the float32 Python reference in the loop.", ""]
+    for sc, c in md.get("closed_loop", {}).items():
+        L += [f"#### {name} {sc} ({c['duration_s']:g} s simulated)", ""]
         if c.get("f64"):
             cmp = c["f64"]["comparison"]
-            L.append(f"- f64: C in the loop against the Python controller in the loop: "
+            L.append(f"- f64: C in the loop against the Python reference in the loop: "
                      + (f"**bit-identical**, {cmp['columns_compared']} columns x {cmp['samples']} samples"
                         if cmp["identical"] else f"**DIFFERENT** (first: {cmp['first_mismatch']}; columns "
                                                  f"{', '.join(cmp['mismatching_columns'][:8])})")
@@ -341,7 +403,9 @@ def markdown(result, figures: list[str]) -> str:
             w = c["f32"]["window_vs_float32_reference"]
             L.append(f"- f32: first {w['seconds']:g} s against the float32 Python reference in the loop: "
                      + ("bit-identical" if w["identical"] else f"**DIFFERENT** (first: {w['first_mismatch']})")
-                     + f"; targets {'met' if c['f32']['targets_met'] else '**NOT met**'}.")
+                     + f"; the targets the f64 run meets ({', '.join(c['f32']['targets_met_by_f64']) or 'none'}): "
+                     + ("met" if c["f32"]["targets_met"] else "**NOT met**")
+                     + f"; all of the paper's gated targets: {'met' if c['f32']['paper_targets_met'] else 'not met'}.")
             L += ["", "| target | figure | f32 C | f64 C (= Python) | limit | met (f32) | gated |",
                   "|---|---|---|---|---|---|---|"]
             notes = []
@@ -354,10 +418,10 @@ def markdown(result, figures: list[str]) -> str:
             L += [""] + [f"- {n}" for n in notes]
         L.append("")
 
-    L += ["## Figures", ""]
+    L += [f"### {name}: figures", ""]
     L += [f"![{f}]({f})" for f in figures]
-    L += ["", "## Timings", "", ", ".join(f"{k} {v}" for k, v in d.get("timings", {}).items()), ""]
-    return "\n".join(L) + "\n"
+    L += ["", f"Timings: " + ", ".join(f"{k} {v}" for k, v in md.get("timings", {}).items()), ""]
+    return L
 
 
 def write_report(result, out: Path) -> Path:
