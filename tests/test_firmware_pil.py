@@ -169,7 +169,7 @@ def test_cli_end_to_end(tmp_path, capsys):
     # the results file reads back with the model's declarations
     from dynogen import registry
     from dynogen.config import load_config
-    from dynogen.verify.pil import declarations
+    from dynogen.verify.reference import declarations
     model = registry.get("snpi-rbf")
     outs, _, st, par = declarations(model, model.params_from_config(load_config()))
     res = read_results(out / "results.dgr", outs, st, par)

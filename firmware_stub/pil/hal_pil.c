@@ -4,9 +4,9 @@
  *
  * Input record k of the buffer holds the model's inputs in declaration order (the
  * vector file's columns): the model link returns the record, the speed sensor its
- * omega_meas; the torque write records the outputs and the whole controller
- * state of step k and advances k. After the last armed record it stops the control timer,
- * so exactly the armed number of steps runs.
+ * omega_meas; the torque write records the outputs and the whole controller state of
+ * step k and advances k. After the last armed record it stops the control timer, so
+ * exactly the armed number of steps runs.
  */
 #include <stdbool.h>
 #include <stdint.h>

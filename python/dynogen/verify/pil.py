@@ -51,8 +51,9 @@ from pathlib import Path
 import numpy as np
 
 from ..model import Model
-from .reference import compare_results, step_labeler
-from .vectors import FormatError, Results, VectorSet, read_results, real_dtype, write_vectors
+from .layout import Layout
+from .reference import compare_results, run_reference, step_labeler
+from .vectors import FormatError, Results, VectorSet, read_results, write_vectors
 
 DEBIAN_PACKAGES = ("gcc-arm-none-eabi", "libnewlib-arm-none-eabi", "qemu-system-arm")
 
@@ -140,52 +141,7 @@ def controller_objects(model: Model, precision: str) -> tuple[str, str, str]:
     return (step_c[:-2] + ".o", params_c[:-2] + ".o", "dynogen_math.o")
 
 
-# ------------------------------------------------------------- model declarations, reference
-
-def declarations(model: Model, params: dict):
-    """(output names, output kinds, state element names, parameter element names) of the
-    model for the shapes in `params`; kinds 'f' real, 'u' uint32."""
-    from ..signals import element_names
-    iface = model.interface(params)
-    return (tuple(s.name for s in iface.outputs),
-            tuple("u" if s.ctype == "uint32" else "f" for s in iface.outputs),
-            tuple(element_names(iface.state)), tuple(element_names(iface.params)))
-
-
-def run_reference(model: Model, vectors: VectorSet, precision: str, params: dict) -> Results:
-    """Outputs and state per step of the model's Python reference over `vectors` (inputs
-    rounded to the precision; state reset at the start of every sequence)."""
-    from ..model import params_in
-    from ..ops import float_ops
-    from ..signals import flatten
-
-    ops = float_ops(precision)
-    p = params_in(params, ops)
-    iface = model.interface(params)
-    out_names, kinds, state_names, param_names = declarations(model, params)
-    real = real_dtype(precision)
-    data = vectors.as_precision(precision)
-    n_steps = data.shape[0]
-    cols = [(s.name, vectors.names.index(s.name)) for s in iface.inputs]
-    conv = float if precision == "f64" else np.float32
-    outputs = {name: np.zeros(n_steps, dtype=real if kind == "f" else np.dtype("<u4"))
-               for name, kind in zip(out_names, kinds)}
-    state_rows = np.zeros((n_steps, len(state_names)), dtype=real)
-    resets = vectors.reset_mask()
-    state = None
-    with np.errstate(all="ignore"):
-        for k in range(n_steps):
-            if resets[k] or state is None:
-                state = model.initial_state(p, ops)
-            row = data[k]
-            state, out = model.step(state, {name: conv(row[c]) for name, c in cols}, p, ops)
-            for name, kind in zip(out_names, kinds):
-                outputs[name][k] = int(out[name]) if kind == "u" else out[name]
-            state_rows[k] = flatten(iface.state, state)
-        flat_params = np.array([float(v) for v in flatten(iface.params, params)], dtype=real)
-    return Results(precision, out_names, kinds, state_names, outputs, state_rows,
-                   flat_params, param_names)
-
+# ------------------------------------------------------------------------- vectors
 
 def model_vectors(model: Model, vectors: VectorSet) -> VectorSet:
     """The vector set with exactly the model's input columns, in declaration order
@@ -555,7 +511,7 @@ def run_pil(target: str, precision: str | None, vectors: VectorSet, out_dir: Pat
         return finish(False, f"the result file cannot be read with the declarations of "
                              f"{model.name}: {exc}")
     say(f"running the Python reference of {model.name} ({precision}) ...")
-    ref = run_reference(model, vectors, precision, params)
+    ref = run_reference(model, vectors, precision, params=params)
     cmp = compare_results(ref, got, step_labeler(vectors))
     if any("parameter values" in p for p in cmp.problems):
         cmp.problems.append("the image was built from C generated for another configuration: "
@@ -641,15 +597,14 @@ def read_firmware_results(path: Path, model: Model, params: dict) -> Results:
     The firmware packs the real outputs in declaration order (the generated out_values
     view), then the status; the result is returned in the model's declaration order.
     FormatError when the counts or kinds differ from the model's."""
-    outs, kinds, state_names, param_names = declarations(model, params)
-    reals = [n for n, k in zip(outs, kinds) if k == "f"]
-    packed = tuple(reals) + ("status",)
-    got = read_results(path, packed, state_names, param_names)
+    lay = Layout.of(model, params)
+    reals = lay.real_outputs
+    got = read_results(path, reals + ("status",), lay.state_elements, lay.param_elements)
     if tuple(got.output_kinds) != ("f",) * len(reals) + ("u",):
         raise FormatError(f"{path}: output kinds {''.join(got.output_kinds)}, the model "
                           f"{model.name} packs {'f' * len(reals)}u")
-    return Results(got.precision, outs, kinds, got.state_names, got.outputs, got.state,
-                   got.params, got.param_names, got.metrics)
+    return Results(got.precision, lay.output_names, lay.output_kinds, got.state_names,
+                   got.outputs, got.state, got.params, got.param_names, got.metrics)
 
 
 def format_report(report: dict) -> str:
