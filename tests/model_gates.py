@@ -143,3 +143,44 @@ def same_bits(a: np.ndarray, b: np.ndarray, precision: str, names=None) -> list[
         name = names[j] if names else str(j)
         out.append(f"step {k}, {name}: {a[k, j]!r} != {b[k, j]!r}")
     return out
+
+
+class CRunner:
+    """A model's generated C (one precision, through cffi) with the interface of
+    `scenarios.simulate.ModelRunner`: `state` (a dict) and `step(**signals) -> outputs`."""
+
+    def __init__(self, ffi, lib, model, iface, precision: str, params: dict):
+        from dynogen.signals import unflatten
+        self._unflatten = unflatten
+        self.ffi, self.lib, self.model, self.iface = ffi, lib, model, iface
+        sfx, pre = "_" + precision, model.c_prefix
+        self.inst = ffi.new(f"{pre}{sfx}_t *")
+        par = ffi.new(f"{pre}_params{sfx}_t *")
+        for sig in iface.params:
+            value = params[sig.name]
+            if not sig.shape:
+                setattr(par, sig.name, value)
+            else:
+                for i, v in enumerate(np.ravel(np.asarray(value, dtype=float))):
+                    _set_flat(getattr(par, sig.name), sig.shape, i, float(v))
+        getattr(lib, f"{pre}_init{sfx}")(self.inst, par)
+        self._step = getattr(lib, f"{pre}_step{sfx}")
+        self._state_values = getattr(lib, f"{pre}_state_values{sfx}")
+        real = "double" if precision == "f64" else "float"
+        self._n_state = len(_real_names(iface.state))
+        self._st = ffi.new(f"{real}[]", max(1, self._n_state))
+        self._in = ffi.new(f"{pre}_in{sfx}_t *")
+        self._out = ffi.new(f"{pre}_out{sfx}_t *")
+        self._names = [s.name for s in iface.inputs]
+        self._outs = [s.name for s in iface.outputs]
+
+    @property
+    def state(self) -> dict:
+        self._state_values(self.ffi.addressof(self.inst, "state"), self._st)
+        return self._unflatten(self.iface.state, [self._st[i] for i in range(self._n_state)])
+
+    def step(self, **signals) -> dict:
+        for name in self._names:
+            setattr(self._in, name, float(signals[name]))
+        self._step(self.inst, self._in, self._out)
+        return {name: getattr(self._out, name) for name in self._outs}

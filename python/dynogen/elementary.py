@@ -24,7 +24,8 @@ tests/test_codegen_exp_accuracy.py and README.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+from types import SimpleNamespace
 
 
 @dataclass(frozen=True)
@@ -132,21 +133,70 @@ def _reduced_exp(xc, k_: ExpConstants, ops):
 
 
 # --------------------------------------------------------------------------------------
+# constants in the number system of an `ops` namespace, converted once
+# --------------------------------------------------------------------------------------
+def _converted(ops, constants):
+    """The fields of a constants dataclass (numbers or tuples of numbers) as `ops.const`
+    values, converted once per `ops` instance and kept on it (the float reference
+    calls these functions millions of times)."""
+    cache = ops.__dict__.get("_dynogen_constants")
+    if cache is None:
+        cache = ops.__dict__["_dynogen_constants"] = {}
+    got = cache.get(id(constants))
+    if got is None or got[0] is not constants:
+        values = {}
+        for f in fields(constants):
+            v = getattr(constants, f.name)
+            values[f.name] = tuple(ops.const(x) for x in v) if isinstance(v, tuple) else ops.const(v)
+        got = cache[id(constants)] = (constants, SimpleNamespace(**values))
+    return got[1]
+
+
+@dataclass(frozen=True)
+class _Literals:
+    round_shift: float               # see round_int
+    zero: float = 0.0
+    quarter: float = 0.25
+    half: float = 0.5
+    one: float = 1.0
+    three_halves: float = 1.5
+    two: float = 2.0
+    three: float = 3.0
+    four: float = 4.0
+    minus_one: float = -1.0
+    atan_r1: float = 0.4375          # 7/16
+    atan_r2: float = 0.6875          # 11/16
+    atan_r3: float = 1.1875          # 19/16
+    atan_r4: float = 2.4375          # 39/16
+
+
+_LITERALS = {"f64": _Literals(EXP_F64.round_shift), "f32": _Literals(EXP_F32.round_shift)}
+
+
+def _literals(ops):
+    return _converted(ops, _LITERALS[ops.precision])
+
+
+# --------------------------------------------------------------------------------------
 # integers
 # --------------------------------------------------------------------------------------
 def round_int(x, ops):
     """x rounded to the nearest integer (ties to even), for |x| <= 2^51 (binary64) or
     2^22 (binary32): (x + S) - S with S = 1.5 * 2^52 (1.5 * 2^23), whose sum has the unit
     as its last bit. NaN stays NaN."""
-    shift = ops.const(exp_constants(ops.precision).round_shift)
+    shift = _literals(ops).round_shift
     return (x + shift) - shift
 
 
 def floor(x, ops):
     """The largest integer <= x, for |x| <= 2^51 (binary64) or 2^22 (binary32), exact:
     the nearest integer, less one where it lies above x."""
-    r = round_int(x, ops)
-    return ops.where(x < r, r - ops.const(1.0), r)
+    return _floor(x, _literals(ops), ops)
+
+
+def _floor(x, lit, ops):
+    r = (x + lit.round_shift) - lit.round_shift
+    return ops.where(x < r, r - lit.one, r)
 
 
 def fmod_positive(x, y, ops):
@@ -156,9 +206,10 @@ def fmod_positive(x, y, ops):
     most 53 - (significant bits of y) bits, e.g. 45 for y = 195 s), and one select
     each way puts the remainder into [0, y), exactly again (the result is
     representable)."""
-    q = floor(x / y, ops)
+    lit = _literals(ops)
+    q = _floor(x / y, lit, ops)
     r = x - q * y
-    r = ops.where(r < ops.const(0.0), r + y, r)
+    r = ops.where(r < lit.zero, r + y, r)
     return ops.where(r < y, r, r - y)
 
 
@@ -168,7 +219,6 @@ def fmod_positive(x, y, ops):
 @dataclass(frozen=True)
 class TrigConstants:
     x_max: float          # |x| up to this: the reduction's products by n are exact
-    round_shift: float    # see round_int
     inv_pio2: float       # 2 / pi
     pio2: tuple[float, ...]        # pi/2 in parts: binary64 (p1, p1t, p2, p2t, p3, p3t)
     sin_poly: tuple[float, ...]
@@ -179,7 +229,6 @@ class TrigConstants:
 #: bits of pi/2 and their tails) and FreeBSD k_sin.c (S1..S6), k_cos.c (C1..C6)
 TRIG_F64 = TrigConstants(
     x_max=1647099.0,                 # 2^20 * pi/2: n < 2^20, n * p1 exact (33 + 20 bits)
-    round_shift=6755399441055744.0,
     inv_pio2=6.36619772367581382433e-01,
     pio2=(1.57079632673412561417e+00, 6.07710050650619224932e-11,
           6.07710050630396597660e-11, 2.02226624879595063154e-21,
@@ -197,7 +246,6 @@ TRIG_F64 = TrigConstants(
 #: polynomials on [-pi/4, pi/4]
 TRIG_F32 = TrigConstants(
     x_max=12867.0,                   # 2^13 * pi/2
-    round_shift=12582912.0,
     inv_pio2=6.366197466850281e-01,
     pio2=(1.5703125, 4.837512969970703125e-4, 7.549790126404332e-08),
     sin_poly=(-1.6666654611e-1, 8.3321608736e-3, -1.9515295891e-4),
@@ -209,23 +257,32 @@ def trig_constants(precision: str) -> TrigConstants:
     return TRIG_F32 if precision == "f32" else TRIG_F64
 
 
-def _horner(t, coefficients, ops):
-    """c0 + t (c1 + t (c2 + ...))."""
-    poly = ops.const(coefficients[-1])
+def _horner(t, coefficients):
+    """c0 + t (c1 + t (c2 + ...)) of converted coefficients."""
+    poly = coefficients[-1]
     for coefficient in reversed(coefficients[:-1]):
-        poly = ops.const(coefficient) + t * poly
+        poly = coefficient + t * poly
     return poly
 
 
-def _reduce_pio2(x, k_: TrigConstants, ops):
-    """(n, y0, y1): x = n pi/2 + y0 + y1, |y0 + y1| <= pi/4 (and a little), y1 the tail."""
-    c = ops.const
-    n = round_int(x * c(k_.inv_pio2), ops)
-    if len(k_.pio2) == 6:
+def sincos(x, ops):
+    """(sin x, cos x) from one reduction by pi/2; within 1 ULP for |x| <= x_max of
+    `trig_constants` (about 1.6e6 in binary64, 12867 in binary32; beyond, the result
+    is finite but loses accuracy). NaN and +-Inf give NaN.
+
+    Reduction: x = n pi/2 + y0 + y1 with n = x 2/pi rounded (round_int), |y0 + y1| <=
+    pi/4 and a little, y1 the tail; then the kernels on (y0, y1) and the quadrant
+    n mod 4 by selects. (One function body: the float reference calls it millions of
+    times.)"""
+    k = _converted(ops, trig_constants(ops.precision))
+    lit = _literals(ops)
+    shift = lit.round_shift
+    n = (x * k.inv_pio2 + shift) - shift      # round_int(x 2 / pi)
+    if len(k.pio2) == 6:
         # fdlibm __ieee754_rem_pio2's medium case with its constants; both refinements
         # always made (p1t = p2 + p2t is then not needed), the rounding error of each
         # subtraction carried into the tail (Fast2Sum): good to about 150 bits
-        p1, _p1t, p2, p2t, p3, p3t = (c(v) for v in k_.pio2)
+        p1, _p1t, p2, p2t, p3, p3t = k.pio2
         t = x - n * p1                        # exact: n p1 exact, x close to it
         w = n * p2                            # exact
         r = t - w
@@ -236,52 +293,38 @@ def _reduce_pio2(x, k_: TrigConstants, ops):
         tail = n * p3t - e
         y0 = r2 - tail
         y1 = (r2 - y0) - tail
-        return n, y0, y1
-    p1, p2, p3 = (c(v) for v in k_.pio2)
-    y0 = ((x - n * p1) - n * p2) - n * p3
-    return n, y0, None
-
-
-def _kernel_sin(x, y, k_: TrigConstants, ops):
-    c = ops.const
-    z = x * x
-    if y is None:                             # binary32 (Cephes sinf); sin(-0) = -0
-        return ops.where(x == c(0.0), x, x + (x * z) * _horner(z, k_.sin_poly, ops))
-    s = k_.sin_poly                           # FreeBSD __kernel_sin(x, y, iy = 1)
-    w = z * z
-    r = c(s[1]) + z * (c(s[2]) + z * c(s[3])) + z * w * (c(s[4]) + z * c(s[5]))
-    v = z * x
-    return x - ((z * (c(0.5) * y - v * r) - y) - v * c(s[0]))
-
-
-def _kernel_cos(x, y, k_: TrigConstants, ops):
-    c = ops.const
-    z = x * x
-    hz = c(0.5) * z
-    w = c(1.0) - hz
-    if y is None:                             # binary32: Cephes cosf's polynomial
-        return w + (((c(1.0) - w) - hz) + (z * z) * _horner(z, k_.cos_poly, ops))
-    q = k_.cos_poly                           # FreeBSD __kernel_cos(x, y)
-    zz = z * z
-    r = z * (c(q[0]) + z * (c(q[1]) + z * c(q[2]))) + zz * zz * (c(q[3]) + z * (c(q[4]) + z * c(q[5])))
-    return w + (((c(1.0) - w) - hz) + (z * r - x * y))
-
-
-def sincos(x, ops):
-    """(sin x, cos x) from one reduction by pi/2; within 1 ULP for |x| <= x_max of
-    `trig_constants` (about 1.6e6 in binary64, 12867 in binary32; beyond, the result
-    is finite but loses accuracy). NaN and +-Inf give NaN."""
-    k_ = trig_constants(ops.precision)
-    c = ops.const
-    n, y0, y1 = _reduce_pio2(x, k_, ops)
-    s = _kernel_sin(y0, y1, k_, ops)
-    co = _kernel_cos(y0, y1, k_, ops)
-    m = n - c(4.0) * floor(n * c(0.25), ops)  # quadrant n mod 4 in {0, 1, 2, 3}, exact
-    odd = ops.logic_or(m == c(1.0), m == c(3.0))
-    sin_x = ops.where(odd, co, s)
-    cos_x = ops.where(odd, s, co)
-    sin_x = ops.where(m < c(2.0), sin_x, -sin_x)            # quadrants 2, 3
-    cos_x = ops.where(ops.logic_or(m == c(1.0), m == c(2.0)), -cos_x, cos_x)
+        z = y0 * y0
+        # FreeBSD __kernel_sin(y0, y1, iy = 1)
+        s = k.sin_poly
+        w = z * z
+        r = s[1] + z * (s[2] + z * s[3]) + z * w * (s[4] + z * s[5])
+        v = z * y0
+        sin_r = y0 - ((z * (lit.half * y1 - v * r) - y1) - v * s[0])
+        # FreeBSD __kernel_cos(y0, y1)
+        q = k.cos_poly
+        hz = lit.half * z
+        zz = z * z
+        r = z * (q[0] + z * (q[1] + z * q[2])) + zz * zz * (q[3] + z * (q[4] + z * q[5]))
+        w = lit.one - hz
+        cos_r = w + (((lit.one - w) - hz) + (z * r - y0 * y1))
+    else:
+        p1, p2, p3 = k.pio2
+        y0 = ((x - n * p1) - n * p2) - n * p3
+        z = y0 * y0
+        s = k.sin_poly                        # Cephes sinf; sin(-0) = -0
+        sin_r = ops.where(y0 == lit.zero, y0, y0 + (y0 * z) * (s[0] + z * (s[1] + z * s[2])))
+        q = k.cos_poly                        # Cephes cosf's polynomial, 1 - z/2 compensated
+        hz = lit.half * z
+        w = lit.one - hz
+        cos_r = w + (((lit.one - w) - hz) + (z * z) * (q[0] + z * (q[1] + z * q[2])))
+    # quadrant m = n mod 4 in {0, 1, 2, 3}, exact: n - 4 floor(n / 4)
+    quarter = n * lit.quarter
+    fl = (quarter + shift) - shift
+    m = n - lit.four * ops.where(quarter < fl, fl - lit.one, fl)
+    odd = ops.logic_or(m == lit.one, m == lit.three)
+    sin_x, cos_x = ops.where_tree(odd, (cos_r, sin_r), (sin_r, cos_r))
+    sin_x = ops.where(m < lit.two, sin_x, -sin_x)            # quadrants 2, 3
+    cos_x = ops.where(ops.logic_or(m == lit.one, m == lit.two), -cos_x, cos_x)
     return sin_x, cos_x
 
 
@@ -343,35 +386,24 @@ def atan(x, ops):
         atan(1.5) +;   else -1 / |x|, atan(inf) +;
     then atan(t) = hi - ((t (s1 + s2) - lo) - t) with fdlibm's odd polynomial (hi = lo = 0
     in the first range, where this is t - t (s1 + s2)), and the sign of x."""
-    k_ = atan_constants(ops.precision)
-    c = ops.const
-    zero, one = c(0.0), c(1.0)
+    k = _converted(ops, atan_constants(ops.precision))
+    lit = _literals(ops)
+    zero, one = lit.zero, lit.one
     ax = ops.where(x < zero, -x, x)
-    r1 = c(0.4375) <= ax
-    r2 = c(0.6875) <= ax
-    r3 = c(1.1875) <= ax
-    r4 = c(2.4375) <= ax
-    num = ops.where(r4, c(-1.0),
-                    ops.where(r3, ax - c(1.5),
-                              ops.where(r2, ax - one,
-                                        ops.where(r1, c(2.0) * ax - one, ax))))
-    den = ops.where(r4, ax,
-                    ops.where(r3, one + c(1.5) * ax,
-                              ops.where(r2, ax + one,
-                                        ops.where(r1, c(2.0) + ax, one))))
-    hi = ops.where(r4, c(k_.atan_hi[3]),
-                   ops.where(r3, c(k_.atan_hi[2]),
-                             ops.where(r2, c(k_.atan_hi[1]),
-                                       ops.where(r1, c(k_.atan_hi[0]), zero))))
-    lo = ops.where(r4, c(k_.atan_lo[3]),
-                   ops.where(r3, c(k_.atan_lo[2]),
-                             ops.where(r2, c(k_.atan_lo[1]),
-                                       ops.where(r1, c(k_.atan_lo[0]), zero))))
+    # (numerator, denominator, hi, lo) of the range: the last range that |x| reaches
+    red = (ax, one, zero, zero)
+    red = ops.where_tree(lit.atan_r1 <= ax, (lit.two * ax - one, lit.two + ax,
+                                             k.atan_hi[0], k.atan_lo[0]), red)
+    red = ops.where_tree(lit.atan_r2 <= ax, (ax - one, ax + one, k.atan_hi[1], k.atan_lo[1]), red)
+    red = ops.where_tree(lit.atan_r3 <= ax, (ax - lit.three_halves, one + lit.three_halves * ax,
+                                             k.atan_hi[2], k.atan_lo[2]), red)
+    red = ops.where_tree(lit.atan_r4 <= ax, (lit.minus_one, ax, k.atan_hi[3], k.atan_lo[3]), red)
+    num, den, hi, lo = red
     t = num / den
     z = t * t
     w = z * z
-    s1 = z * _horner(w, k_.odd, ops)
-    s2 = w * _horner(w, k_.even, ops)
+    s1 = z * _horner(w, k.odd)
+    s2 = w * _horner(w, k.even)
     a = hi - ((t * (s1 + s2) - lo) - t)
     signed = ops.where(x < zero, -a, a)
     return ops.where(x == zero, x, signed)

@@ -24,6 +24,10 @@ ENTRIES = (
     "dynogen.controller.baselines:PI_MODEL",
     "dynogen.controller.baselines:SMC_MODEL",
     "dynogen.controller.snpi_rbf_ff:MODEL",
+    "dynogen.plant.dvrrt:MODEL",
+    "dynogen.plant.vcu:MODEL",
+    "dynogen.plant.drive_motor:MODEL",
+    "dynogen.plant.bench:MODEL",
 )
 
 _extra: list[Model] = []

@@ -36,51 +36,60 @@ The resultant never exceeds mu Fz: |F| = mu Fz (1 - phi / 2) for phi < 1 and
 """
 from __future__ import annotations
 
-import math
+from ..ops import FLOAT64
 
 
-def dugoff_core(fz: float, slip_ratio: float, tan_alpha: float, mu: float, cx: float,
-                cy: float, slip_limit: float) -> tuple[float, float, float]:
+def dugoff_core(fz, slip_ratio, tan_alpha, mu, cx, cy, slip_limit, ops=FLOAT64):
     """(14) in the standard form: (Fx, Fy, dFx/dlambda) from tan(alpha).
 
     dFx/dlambda (at fixed alpha) is what the wheel integrator linearises with; it is
     0 where lambda is clipped at -slip_limit.
+
+    Written on `ops`: both branches of f(phi) are evaluated and one is selected, so
+    every division has a denominator that is not zero in either branch (D where the
+    saturated branch is not taken, 1 + lambda where it is not positive, are replaced by
+    1); the selected branch computes exactly the operations of the closed form.
     """
-    if fz <= 0.0:
-        return 0.0, 0.0, 0.0                              # wheel off the ground
-    s = slip_ratio
-    clipped = s < -slip_limit
-    if clipped:
-        s = -slip_limit                                   # 1 + lambda pole guard
-    one_s = 1.0 + s
+    c = ops.const
+    zero, one, two, half = c(0.0), c(1.0), c(2.0), c(0.5)
+    off = fz <= zero                                      # wheel off the ground: no force
+    clipped = slip_ratio < -slip_limit
+    s = ops.where(clipped, -slip_limit, slip_ratio)       # 1 + lambda pole guard
+    one_s = one + s
     kx = cx * s                                           # Cx lambda
     ky = cy * tan_alpha                                   # Cy tan(alpha)
-    d = math.hypot(kx, ky)                                # sqrt((Cx l)^2 + (Cy tan a)^2)
+    d = ops.sqrt(kx * kx + ky * ky)                       # sqrt((Cx l)^2 + (Cy tan a)^2)
     cap = mu * fz * one_s                                 # = 2 D phi
-    if 2.0 * d <= cap:                                    # phi >= 1 (also D = 0): f = 1
-        fx = kx / one_s                                   # (14) Fx
-        fy = ky / one_s                                   # (14) Fy
-        dfx = 0.0 if clipped else cx / (one_s * one_s)
-        return fx, fy, dfx
-    phi = cap / (2.0 * d)                                 # (14) phi, here < 1 and D > 0
-    q = 0.5 * mu * fz * (2.0 - phi) / d                   # f / (1 + lambda), cancelled
-    fx = kx * q                                           # (14) Fx = Cx l/(1+l) (2-phi) phi
-    fy = ky * q                                           # (14) Fy = Cy tan a/(1+l) (2-phi) phi
-    if clipped:
-        return fx, fy, 0.0
-    dd = cx * kx / d                                      # dD/dlambda
-    dphi = (0.5 * mu * fz - phi * dd) / d                 # dphi/dlambda
-    dq = (-0.5 * mu * fz * dphi - q * dd) / d             # dq/dlambda
-    return fx, fy, cx * q + kx * dq
+    unsaturated = two * d <= cap                          # phi >= 1 (also D = 0): f = 1
+    # phi >= 1: (14) Fx = Cx l / (1 + l), Fy = Cy tan a / (1 + l)
+    one_s_div = ops.where(zero < one_s, one_s, one)
+    fx_u = kx / one_s_div
+    fy_u = ky / one_s_div
+    dfx_u = ops.where(clipped, zero, cx / (one_s_div * one_s_div))
+    # phi < 1 (here D > 0): f / (1 + lambda) in the cancelled form
+    d_div = ops.where(zero < d, d, one)
+    phi = cap / (two * d_div)                             # (14) phi
+    q = half * mu * fz * (two - phi) / d_div              # f / (1 + lambda), cancelled
+    fx_s = kx * q                                         # (14) Fx = Cx l/(1+l) (2-phi) phi
+    fy_s = ky * q                                         # (14) Fy = Cy tan a/(1+l) (2-phi) phi
+    dd = cx * kx / d_div                                  # dD/dlambda
+    dphi = (half * mu * fz - phi * dd) / d_div            # dphi/dlambda
+    dq = (-half * mu * fz * dphi - q * dd) / d_div        # dq/dlambda
+    dfx_s = ops.where(clipped, zero, cx * q + kx * dq)
+    fx = ops.where(off, zero, ops.where(unsaturated, fx_u, fx_s))
+    fy = ops.where(off, zero, ops.where(unsaturated, fy_u, fy_s))
+    dfx = ops.where(off, zero, ops.where(unsaturated, dfx_u, dfx_s))
+    return fx, fy, dfx
 
 
-def dugoff_forces(fz: float, slip_ratio: float, slip_angle: float, mu: float, cx: float,
-                  cy: float, slip_limit: float) -> tuple[float, float]:
+def dugoff_forces(fz, slip_ratio, slip_angle, mu, cx, cy, slip_limit, ops=FLOAT64):
     """Longitudinal and lateral tyre force (N) of (14), standard Dugoff form.
 
     fz: vertical load N; slip_ratio: lambda of (13), drive positive; slip_angle: alpha
     in rad, positive alpha gives positive (leftward) Fy; mu: adhesion coefficient;
     cx: N per unit slip; cy: N/rad; slip_limit: lambda is kept >= -slip_limit.
+    tan(alpha) is sin / cos of the portable functions (for |alpha| < pi/2).
     """
-    fx, fy, _ = dugoff_core(fz, slip_ratio, math.tan(slip_angle), mu, cx, cy, slip_limit)
+    sn, cs = ops.sincos(slip_angle)
+    fx, fy, _ = dugoff_core(fz, slip_ratio, sn / cs, mu, cx, cy, slip_limit, ops)
     return fx, fy

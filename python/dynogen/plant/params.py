@@ -3,8 +3,9 @@
 `plant_params(cfg)` turns a validated `BenchConfig` into one frozen `PlantParams`.
 Nothing in `dynogen.plant` reads a literal physical value from anywhere else; what is
 derived here (inertias reduced to a shaft, load-transfer coefficients, the aerodynamic
-constant in SI, the exact discretisation of the bench shaft) is computed once, so the
-per-step code is plain float arithmetic.
+constant in SI, the exact discretisation of the bench shaft) is computed once, in Python
+(math, numpy), so the per-step code, written on `ops`, is + - * / and selects on these
+numbers; the plant models (`dynogen.model.Model`) take them as parameters (`subset`).
 
 Choices made here that the other modules rely on (documented where they are used):
   * one wheel radius, the equivalent rolling radius R_w, in (1), (6), (13), (17), (19):
@@ -234,3 +235,35 @@ def plant_params(cfg: BenchConfig) -> PlantParams:
         yaw_moment_gain=vcu.yaw_moment_gain, slip_ratio_max=vcu.slip_ratio_max,
         anti_slip_gain=vcu.anti_slip_gain, anti_slip_onset=onset,
     )
+
+
+# --------------------------------------------------------------------------------------
+# the parameters of the plant models (dynogen.model.Model): dicts of PlantParams fields
+# --------------------------------------------------------------------------------------
+class ParamView:
+    """Attribute access to a model's parameter dict (floats, float32 or SX), so the plant
+    functions read `p.m` from a PlantParams and from a model's parameters alike.
+
+    `ParamView.of(p)` returns the view made for that same dict before (the float
+    reference steps each model hundreds of thousands of times with one parameter dict):
+    a parameter dict is never changed in place once stepped with (make a new one).
+    """
+
+    _views: dict = {}
+
+    def __init__(self, params: dict) -> None:
+        self.__dict__.update(params)
+
+    @classmethod
+    def of(cls, params: dict) -> "ParamView":
+        hit = cls._views.get(id(params))
+        if hit is None or hit[0] is not params:
+            if len(cls._views) > 64:
+                cls._views.clear()
+            hit = cls._views[id(params)] = (params, cls(params))
+        return hit[1]
+
+
+def subset(pp: PlantParams, names) -> dict:
+    """{name: value} of the PlantParams fields `names`."""
+    return {name: getattr(pp, name) for name in names}

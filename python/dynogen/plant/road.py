@@ -16,7 +16,9 @@ of the standard depend on the vehicle width and are not modelled.
 from __future__ import annotations
 
 import math
-from bisect import bisect_right
+
+from ..ops import FLOAT64
+from . import tables
 
 ISO3888_SECTIONS = (15.0, 30.0, 25.0, 25.0, 15.0)   # m: entry, change, offset, change back, exit
 ISO3888_OFFSET = 3.5                                 # m, assumed centreline offset (see above)
@@ -44,33 +46,34 @@ class Path:
             segs.append((float(x0), float(x1), float(y0), float(y1)))
             prev_end, prev_y = x1, y1
         self.transitions = tuple(segs)
-        self._starts = [s[0] for s in segs]
         self.y_initial = float(y_initial)
+        self._tables = {}
 
-    def _segment(self, x: float):
-        i = bisect_right(self._starts, x) - 1
-        return self.transitions[i] if i >= 0 else None
+    def table(self, capacity: int | None = None) -> tables.PathTable:
+        """The parameter table of the path (tables.path_table), padded to `capacity`
+        (default: its own length)."""
+        return tables.path_table(self.transitions, self.y_initial,
+                                 max(1, len(self.transitions)) if capacity is None else capacity)
+
+    def lookup(self, x, ops=FLOAT64):
+        """(y, dy/dx) at x in the number system of `ops` (tables.path_at)."""
+        key = (type(ops), ops.precision)
+        tb = self._tables.get(key)
+        if tb is None:
+            tb = self._tables[key] = self.table().converted(ops)
+        return tables.path_at(x, tb, ops)
 
     def lateral(self, x: float) -> float:
         """Lateral position y of the centreline at x, m."""
-        seg = self._segment(x)
-        if seg is None:
-            return self.y_initial
-        x0, x1, y0, y1 = seg
-        if x >= x1:
-            return y1
-        return y0 + (y1 - y0) * 0.5 * (1.0 - math.cos(math.pi * (x - x0) / (x1 - x0)))
+        return self.lookup(x)[0]
+
+    def slope(self, x: float) -> float:
+        """dy/dx of the centreline at x."""
+        return self.lookup(x)[1]
 
     def heading(self, x: float) -> float:
-        """Heading of the centreline at x, rad (atan of dy/dx)."""
-        seg = self._segment(x)
-        if seg is None:
-            return 0.0
-        x0, x1, y0, y1 = seg
-        if x >= x1:
-            return 0.0
-        slope = (y1 - y0) * 0.5 * math.pi / (x1 - x0) * math.sin(math.pi * (x - x0) / (x1 - x0))
-        return math.atan(slope)
+        """Heading of the centreline at x, rad (atan of dy/dx, the portable atan)."""
+        return FLOAT64.atan(self.lookup(x)[1])
 
 
 def lane_change_path(changes, y_initial: float = 0.0) -> Path:
@@ -102,7 +105,7 @@ class AdhesionMap:
 
     strips: sequence of (x_start, x_end, side, mu), side 'l' or 'r' (the side of the
     vehicle's wheels); a wheel whose ground x lies in [x_start, x_end) on that side
-    sees mu. The first matching strip wins.
+    sees mu. The first matching strip wins (tables.mu_at).
     """
 
     def __init__(self, mu_nominal: float, strips=()):
@@ -113,9 +116,12 @@ class AdhesionMap:
                 raise ValueError(f"strip [{x0}, {x1}]: x_end must exceed x_start")
         self.mu_nominal = float(mu_nominal)
         self.strips = tuple((float(a), float(b), s, float(m)) for a, b, s, m in strips)
+        n = max([1] + [sum(1 for s in self.strips if s[2] == side) for side in ("l", "r")])
+        self._table = self.table(n)
+
+    def table(self, capacity: int = tables.ADHESION_STRIPS) -> tables.AdhesionTable:
+        """The parameter table of the map (tables.adhesion_table)."""
+        return tables.adhesion_table(self.mu_nominal, self.strips, capacity)
 
     def mu(self, x: float, side: str) -> float:
-        for x0, x1, s, m in self.strips:
-            if s == side and x0 <= x < x1:
-                return m
-        return self.mu_nominal
+        return tables.mu_at(x, side, self._table, FLOAT64)

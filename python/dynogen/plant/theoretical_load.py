@@ -33,45 +33,48 @@ Decisions (each differs from, or makes precise, the printed paper):
 """
 from __future__ import annotations
 
-import math
-
-from .params import PlantParams
+from ..ops import FLOAT64
 
 
-def equivalent_inertia(p: PlantParams) -> float:
+def equivalent_inertia(p, ops=FLOAT64):
     """J_e (17) at the DM shaft speed, for both DMs together, kg m^2 (see module doc)."""
-    return (p.m * p.r_w * p.r_w + 2.0 * p.j1 + 2.0 * p.iw) / (p.gear * p.gear) + 2.0 * p.j2
+    c = ops.const
+    return (p.m * p.r_w * p.r_w + c(2.0) * p.j1 + c(2.0) * p.iw) / (p.gear * p.gear) \
+        + c(2.0) * p.j2
 
 
-def resistance_force(vx: float, dvx: float, p: PlantParams) -> float:
+def resistance_force(vx, dvx, p, ops=FLOAT64):
     """F_r (18), N: grade, rolling resistance, aerodynamic drag, delta m dv_x/dt."""
+    c = ops.const
     fade = vx / p.slip_speed_floor
-    fade = 1.0 if fade > 1.0 else (-1.0 if fade < -1.0 else fade)   # standstill guard
+    fade = ops.where(fade > c(1.0), c(1.0), ops.where(fade < c(-1.0), c(-1.0), fade))  # standstill
     return (p.m * p.g * p.sin_grade + p.m * p.g * p.cos_grade * p.f_roll * fade
-            + p.c_aero * vx * abs(vx) + p.mass_factor * p.m * dvx)   # (18)
+            + p.c_aero * vx * ops.fabs(vx) + p.mass_factor * p.m * dvx)   # (18)
 
 
-def resistance_torque(vx: float, dvx: float, p: PlantParams) -> float:
+def resistance_torque(vx, dvx, p, ops=FLOAT64):
     """T_R (19) = F_r R_w / (eta G), N m, total over both DMs."""
-    return resistance_force(vx, dvx, p) * p.r_w / (p.eta * p.gear)     # (19)
+    return resistance_force(vx, dvx, p, ops) * p.r_w / (p.eta * p.gear)     # (19)
 
 
-def distributed_load(vstate, vout, delta: float, p: PlantParams) -> tuple[float, float]:
+def distributed_load(vstate, vout, delta, p, ops=FLOAT64, sincos_delta=None):
     """(T_dl, T_dr) of (20)-(22), N m: the load torque on the left and right DM.
 
     vstate: VehicleState (v_x); vout: VehicleOutputs of the same step (dv_x/dt, dr/dt,
-    F_y and F_x per wheel); delta: front wheel angle, rad.
+    F_y and F_x per wheel); delta: front wheel angle, rad (its (sin, cos) may be given).
     """
-    t_d = equivalent_inertia(p) * (p.gear * vout.dvx / p.r_w) \
-        + resistance_torque(vstate.vx, 0.0, p)                          # (20)
+    c = ops.const
+    sd, cd = ops.sincos(delta) if sincos_delta is None else sincos_delta
+    t_d = equivalent_inertia(p, ops) * (p.gear * vout.dvx / p.r_w) \
+        + resistance_torque(vstate.vx, c(0.0), p, ops)                  # (20)
     fx, fy = vout.fx, vout.fy
-    yaw = (p.iz * vout.dr - (fy[0] + fy[1]) * math.cos(delta) * p.a
-           + (fy[2] + fy[3]) * p.b - (fx[0] + fx[1]) * math.sin(delta) * p.a)  # (21)
+    yaw = (p.iz * vout.dr - (fy[0] + fy[1]) * cd * p.a
+           + (fy[2] + fy[3]) * p.b - (fx[0] + fx[1]) * sd * p.a)        # (21)
     half_diff = p.r_w / (p.tw_f * p.eta * p.gear) * yaw                 # (22)
-    return 0.5 * t_d - half_diff, 0.5 * t_d + half_diff
+    return c(0.5) * t_d - half_diff, c(0.5) * t_d + half_diff
 
 
-def dm_shaft_load(vout, side: str, p: PlantParams) -> float:
+def dm_shaft_load(vout, side: str, p, ops=FLOAT64):
     """Load the vehicle model puts on one DM shaft, excluding the DM rotor, N m.
 
     (J1/G^2 + J2) domega_m + F_x R_w / G (the exact counterpart of (32) with the actual

@@ -56,11 +56,10 @@ Integration at the control sample dt (1 ms):
 """
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
+from ..ops import FLOAT64
 from .dugoff import dugoff_core
-from .params import PlantParams
 from .theoretical_load import resistance_force
 
 
@@ -91,9 +90,11 @@ class VehicleOutputs(NamedTuple):
     dm_speed_r: float   # G * omega_fr after the step, rad/s
     ddm_speed_l: float  # its time derivative, rad/s^2
     ddm_speed_r: float
+    sincos_delta: tuple  # (sin, cos) of the front wheel angle of the step
+    sincos_psi: tuple    # (sin, cos) of the heading after the step
 
 
-def wheel_loads(ax: float, ay: float, p: PlantParams) -> tuple[float, float, float, float]:
+def wheel_loads(ax, ay, p, ops=FLOAT64):
     """(3): vertical loads (fl, fr, rl, rr) for body accelerations a_x, a_y, N."""
     dfx = p.kx * ax
     dyf = p.ky_f * ay
@@ -102,78 +103,81 @@ def wheel_loads(ax: float, ay: float, p: PlantParams) -> tuple[float, float, flo
             p.fz_static_r + dfx - dyr, p.fz_static_r + dfx + dyr)     # (3) rear
 
 
-def initial_state(p: PlantParams, vx0: float) -> VehicleState:
+def initial_state(p, vx0, ops=FLOAT64) -> VehicleState:
     """Free rolling at vx0 (m/s) along +x from the origin, load transfer of zero acceleration."""
+    zero = ops.const(0.0)
     w = vx0 / p.r_w
-    return VehicleState(0.0, 0.0, 0.0, vx0, 0.0, 0.0, (w, w, w, w), 0.0, 0.0)
+    return VehicleState(zero, zero, zero, vx0, zero, zero, (w, w, w, w), zero, zero)
 
 
-def wheel_positions(state: VehicleState, p: PlantParams):
-    """Ground-frame (x, y) of the four contact points (fl, fr, rl, rr), m."""
-    c, s = math.cos(state.psi), math.sin(state.psi)
-    hf, hr = 0.5 * p.tw_f, 0.5 * p.tw_r
+def wheel_positions(state: VehicleState, p, ops=FLOAT64, sincos_psi=None):
+    """Ground-frame (x, y) of the four contact points (fl, fr, rl, rr), m; sincos_psi:
+    (sin, cos) of the heading, if already known."""
+    s, c = ops.sincos(state.psi) if sincos_psi is None else sincos_psi
+    hf, hr = ops.const(0.5) * p.tw_f, ops.const(0.5) * p.tw_r
     out = []
     for px, py in ((p.a, hf), (p.a, -hf), (-p.b, hr), (-p.b, -hr)):
         out.append((state.x + px * c - py * s, state.y + px * s + py * c))
     return tuple(out)
 
 
-def _wheel(omega, v_long, v_lat, fz, mu, torque, inertia, p: PlantParams, dt):
+def _wheel(omega, v_long, v_lat, fz, mu, torque, inertia, p, dt, ops):
     """(13), (14), (1) for one wheel: slip, forces, implicit speed update."""
-    den = v_long if v_long > p.slip_speed_floor else p.slip_speed_floor   # standstill guard
+    zero = ops.const(0.0)
+    den = ops.where(v_long > p.slip_speed_floor, v_long, p.slip_speed_floor)  # standstill guard
     lam = (omega * p.r_w - v_long) / den                                  # (13)
     tan_a = -v_lat / den                                                  # slip angle
-    fx, fy, dfx = dugoff_core(fz, lam, tan_a, mu, p.cx, p.cy, p.slip_ratio_limit)   # (14)
+    fx, fy, dfx = dugoff_core(fz, lam, tan_a, mu, p.cx, p.cy, p.slip_ratio_limit, ops)  # (14)
     k = dfx * p.r_w / den                                                 # dFx/domega
-    if k < 0.0:
-        k = 0.0
+    k = ops.where(k < zero, zero, k)
     domega = (torque - p.r_w * fx) / (inertia + dt * p.r_w * k)           # (1), implicit
-    return omega + dt * domega, domega, fx + k * dt * domega, fy, lam, math.atan(tan_a)
+    return omega + dt * domega, domega, fx + k * dt * domega, fy, lam, ops.atan(tan_a)
 
 
-def step(state: VehicleState, delta: float, dm_torque_l: float, dm_torque_r: float,
-         mu, p: PlantParams, dt: float):
+def step(state: VehicleState, delta, dm_torque_l, dm_torque_r, mu, p, dt, ops=FLOAT64):
     """Advance the vehicle by dt under the DM torques (N m) and steering delta (rad).
 
     mu: adhesion coefficients (fl, fr, rl, rr). Returns (new VehicleState, VehicleOutputs).
     """
+    c = ops.const
+    half = c(0.5)
     vx, vy, r, om = state.vx, state.vy, state.r, state.omega
-    cd, sd = math.cos(delta), math.sin(delta)
-    fz = wheel_loads(state.ax, state.ay, p)                               # (3)
-    hf, hr = 0.5 * p.tw_f * r, 0.5 * p.tw_r * r
+    sd, cd = ops.sincos(delta)
+    fz = wheel_loads(state.ax, state.ay, p, ops)                          # (3)
+    hf, hr = half * p.tw_f * r, half * p.tw_r * r
     u_fl, u_fr, v_f = vx - hf, vx + hf, vy + p.a * r
     u_rl, u_rr, v_r = vx - hr, vx + hr, vy - p.b * r
     vw_fl = u_fl * cd + v_f * sd                                          # (12)
     vw_fr = u_fr * cd + v_f * sd                                          # (12)
     g_t = p.gear
     w_fl, dw_fl, fx_fl, fy_fl, l_fl, a_fl = _wheel(
-        om[0], vw_fl, v_f * cd - u_fl * sd, fz[0], mu[0], g_t * dm_torque_l, p.j_wheel_f, p, dt)
+        om[0], vw_fl, v_f * cd - u_fl * sd, fz[0], mu[0], g_t * dm_torque_l, p.j_wheel_f, p, dt, ops)
     w_fr, dw_fr, fx_fr, fy_fr, l_fr, a_fr = _wheel(
-        om[1], vw_fr, v_f * cd - u_fr * sd, fz[1], mu[1], g_t * dm_torque_r, p.j_wheel_f, p, dt)
+        om[1], vw_fr, v_f * cd - u_fr * sd, fz[1], mu[1], g_t * dm_torque_r, p.j_wheel_f, p, dt, ops)
     w_rl, dw_rl, fx_rl, fy_rl, l_rl, a_rl = _wheel(
-        om[2], u_rl, v_r, fz[2], mu[2], 0.0, p.j_wheel_r, p, dt)          # (12) V_wrl = u_rl
+        om[2], u_rl, v_r, fz[2], mu[2], c(0.0), p.j_wheel_r, p, dt, ops)   # (12) V_wrl = u_rl
     w_rr, dw_rr, fx_rr, fy_rr, l_rr, a_rr = _wheel(
-        om[3], u_rr, v_r, fz[3], mu[3], 0.0, p.j_wheel_r, p, dt)          # (12) V_wrr = u_rr
+        om[3], u_rr, v_r, fz[3], mu[3], c(0.0), p.j_wheel_r, p, dt, ops)   # (12) V_wrr = u_rr
 
     fxf, fyf = fx_fl + fx_fr, fy_fl + fy_fr                               # (4)
     fxr, fyr = fx_rl + fx_rr, fy_rl + fy_rr                               # (4)
     dfxf, dfyf, dfxr = fx_fl - fx_fr, fy_fl - fy_fr, fx_rl - fx_rr        # (4) left - right
-    m_d = -(dfxf * cd * 0.5 * p.tw_f + dfxr * 0.5 * p.tw_r)               # (5), sign see doc
-    ax = (fxf * cd - fyf * sd + fxr - resistance_force(vx, 0.0, p)) / p.m  # (2) longitudinal
+    m_d = -(dfxf * cd * half * p.tw_f + dfxr * half * p.tw_r)             # (5), sign see doc
+    ax = (fxf * cd - fyf * sd + fxr - resistance_force(vx, c(0.0), p, ops)) / p.m  # (2) longitudinal
     ay = (fxf * sd + fyf * cd + fyr) / p.m                                # (2) lateral
-    dr = (p.a * (fxf * sd + fyf * cd) + 0.5 * p.tw_f * dfyf * sd
+    dr = (p.a * (fxf * sd + fyf * cd) + half * p.tw_f * dfyf * sd
           - p.b * fyr + m_d) / p.iz                                       # (2) yaw
     dvx = ax + r * vy
     dvy = ay - r * vx
 
     vx1, vy1, r1 = vx + dt * dvx, vy + dt * dvy, r + dt * dr              # semi-implicit Euler
     psi1 = state.psi + dt * r1
-    c1, s1 = math.cos(psi1), math.sin(psi1)
+    s1, c1 = ops.sincos(psi1)
     new = VehicleState(state.x + dt * (vx1 * c1 - vy1 * s1), state.y + dt * (vx1 * s1 + vy1 * c1),
                        psi1, vx1, vy1, r1, (w_fl, w_fr, w_rl, w_rr), ax, ay)
     out = VehicleOutputs(
         fz, (fx_fl, fx_fr, fx_rl, fx_rr), (fy_fl, fy_fr, fy_rl, fy_rr),
         (l_fl, l_fr, l_rl, l_rr), (a_fl, a_fr, a_rl, a_rr), (vw_fl, vw_fr, u_rl, u_rr),
         dvx, dvy, dr, (dw_fl, dw_fr, dw_rl, dw_rr),
-        g_t * w_fl, g_t * w_fr, g_t * dw_fl, g_t * dw_fr)
+        g_t * w_fl, g_t * w_fr, g_t * dw_fl, g_t * dw_fr, (sd, cd), (s1, c1))
     return new, out

@@ -11,12 +11,14 @@
 """
 from __future__ import annotations
 
-import bisect
 import csv
 from dataclasses import dataclass
+from functools import cached_property
 from importlib import resources
 
 from ..config import BenchConfig
+from ..ops import FLOAT64
+from ..plant import tables
 from ..plant.road import AdhesionMap, Path, dlc_path, lane_change_path
 
 KMH = 1.0 / 3.6
@@ -33,20 +35,20 @@ class SpeedProfile:
     phase: float = 0.0
     periodic: bool = False
 
+    def table(self, capacity: int | None = None) -> tables.SpeedTable:
+        """The parameter table of the profile (plant.tables.speed_table), padded to
+        `capacity` (default: its own length)."""
+        return tables.speed_table(self.times, self.speeds, self.phase, self.periodic,
+                                  len(self.times) if capacity is None else capacity)
+
+    @cached_property
+    def _table(self) -> tables.SpeedTable:
+        return self.table()
+
     def at(self, t: float) -> tuple[float, float]:
-        """(v_ref, dv_ref/dt) at scenario time t."""
-        tau = t + self.phase
-        if self.periodic:
-            tau = tau % self.times[-1]
-        if tau <= self.times[0]:
-            return self.speeds[0], 0.0
-        if tau >= self.times[-1]:
-            return self.speeds[-1], 0.0
-        i = bisect.bisect_right(self.times, tau) - 1
-        t0, t1 = self.times[i], self.times[i + 1]
-        v0, v1 = self.speeds[i], self.speeds[i + 1]
-        slope = (v1 - v0) / (t1 - t0)
-        return v0 + slope * (tau - t0), slope
+        """(v_ref, dv_ref/dt) at scenario time t (plant.tables.speed_at: the lookup of the
+        DVRRT model)."""
+        return tables.speed_at(t, self._table, FLOAT64)
 
     def distance(self, t_end: float, dt: float = 0.01) -> float:
         """Distance covered from t = 0 to t_end (trapezoidal, for placing path features)."""

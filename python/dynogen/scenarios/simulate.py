@@ -1,19 +1,27 @@
-"""Closed-loop model-in-the-loop run: DVRRT model + bench + dyno speed controllers.
+"""Closed-loop model-in-the-loop run: the bench's models stepped on floats, in a fixed order.
 
-One row of the trace per control sample k (t = k * ts):
-  1. driver (6)-(11) -> pedal, front wheel angle; VCU -> DM torque commands;
-  2. DM torque lag (the DEP under test; the DVRRT model receives the same torque);
-  3. DVRRT vehicle step to t(k+1): its DM shaft speeds are the predicted reference
-     omega_ref and domega_ref of the dyno speed controllers (Section IV-B);
-  4. per side, the controller gets the encoder speed of the dyno measured over the
-     last sample and F_x,max = mu * Fz (30) of the driven wheel, and commands the dyno;
-  5. the bench is integrated over the sample in plant sub-steps;
-  6. theoretical load (22) and the model's own DM load are recorded with the bench's.
-The controller is any object with `step(**signals) -> outputs dict` (see
-`dynogen.controller.ControllerRunner`), one per side, so the same loop runs the Python
-reference or the generated C. The signals offered: omega_ref, domega_ref, omega_meas,
-fx_max, load_model (the model's DM shaft load, `T_model`, for a load feedforward) and
-enable; a controller takes the ones it declares.
+The loop is the registered models, each stepped once per control sample through its
+`step(state, inputs, params, FLOAT64)` (`ModelRunner`), in the order and with the
+connections of `SCHEDULE` (the order a fixed-step scheduler in C runs the generated
+steps, so a C loop of them computes the same bits):
+  1. vcu       the DEP's VCU: pedal and wheel angle of the driver, and the vehicle's
+               V_x, r and front slip ratios, all of the previous sample -> DM commands;
+  2. dm_l/_r   the drive motors (torque lag), speed = the bench DM speed of the
+               previous sample;
+  3. dvrrt     the real-time model, driven by the DM torques: vehicle step, the dyno
+               references omega_ref, domega_ref, F_x,max = mu Fz (30), the model's DM
+               load, the theoretical load (22), and the driver for the next sample;
+  4. ctrl_l/_r the dyno speed controllers (any object with `step(**signals) ->
+               outputs`, one per side, from `make_controller(side)`: the Python
+               reference or the generated C), with the encoder speed of the previous
+               sample; they take the signals they declare of omega_ref, domega_ref,
+               omega_meas, fx_max, load_model and enable;
+  5. bench_l/_r the bench sides over the sample in plant sub-steps, and the encoder.
+A source "inst.signal" is the output of an instance earlier in the same sample,
+"inst.signal@prev" its output of the previous sample: every such output is named like
+a state element of its model and equal to it (`plant.dvrrt`, `plant.bench`), so after
+reset it is that element of the reset state. One row of the trace per control sample,
+each column a source too (`COLUMN_SOURCES`).
 """
 from __future__ import annotations
 
@@ -23,9 +31,10 @@ from typing import Callable
 
 import numpy as np
 
+from .. import registry
 from ..config import BenchConfig
-from ..plant import bench, driver, drive_motor, theoretical_load, vcu, vehicle
-from ..plant.params import plant_params
+from ..model import params_in
+from ..ops import FLOAT64
 from .definitions import Scenario
 
 SIDES = ("l", "r")
@@ -38,6 +47,55 @@ COLUMNS = (("t", "x", "y", "y_ref", "psi", "vx", "vy", "r", "delta", "pedal", "v
            + tuple(f"{s}_{side}" for s in SIDE_SIGNALS for side in SIDES)
            + tuple(f"{s}_{w}" for s in WHEEL_SIGNALS for w in WHEELS))
 
+#: the model of a speed-controller instance (the controller the run is made with)
+CONTROLLER = "speed-controller"
+#: the models of the plant instances
+PLANT_MODELS = {"vcu": "vcu", "dm_l": "drive-motor", "dm_r": "drive-motor", "dvrrt": "dvrrt",
+                "bench_l": "bench", "bench_r": "bench"}
+
+
+def _controller_inputs(side: str) -> dict:
+    return {"omega_ref": f"dvrrt.omega_ref_{side}", "domega_ref": f"dvrrt.domega_ref_{side}",
+            "omega_meas": f"bench_{side}.omega_meas@prev", "fx_max": f"dvrrt.fx_max_{side}",
+            "load_model": f"dvrrt.load_model_{side}", "enable": 1.0}
+
+
+#: one control sample: (instance, model, {input: source}) in the order they are stepped
+SCHEDULE = (
+    ("vcu", "vcu", {"pedal": "dvrrt.pedal@prev", "delta": "dvrrt.delta@prev",
+                    "vx": "dvrrt.vx@prev", "yaw_rate": "dvrrt.r@prev",
+                    "slip_fl": "dvrrt.slip_fl@prev", "slip_fr": "dvrrt.slip_fr@prev"}),
+    ("dm_l", "drive-motor", {"torque_cmd": "vcu.torque_cmd_l", "omega": "bench_l.omega_m@prev"}),
+    ("dm_r", "drive-motor", {"torque_cmd": "vcu.torque_cmd_r", "omega": "bench_r.omega_m@prev"}),
+    ("dvrrt", "dvrrt", {"t_dm_l": "dm_l.torque", "t_dm_r": "dm_r.torque"}),
+    ("ctrl_l", CONTROLLER, _controller_inputs("l")),
+    ("bench_l", "bench", {"t_dm": "dm_l.torque", "torque_cmd": "ctrl_l.torque_cmd"}),
+    ("ctrl_r", CONTROLLER, _controller_inputs("r")),
+    ("bench_r", "bench", {"t_dm": "dm_r.torque", "torque_cmd": "ctrl_r.torque_cmd"}),
+)
+
+_SIDE_SOURCES = {
+    "omega_ref": "dvrrt.omega_ref_{s}", "domega_ref": "dvrrt.domega_ref_{s}",
+    "omega_dm": "bench_{s}.omega_m", "omega_dyno": "bench_{s}.omega_d",
+    "omega_meas": "bench_{s}.omega_meas@prev", "T_dm": "dm_{s}.torque",
+    "T_shaft": "bench_{s}.t_shaft", "T_theory": "dvrrt.load_theory_{s}",
+    "T_model": "dvrrt.load_model_{s}", "T_cmd": "ctrl_{s}.torque_cmd", "T_dyno": "bench_{s}.t_dyno",
+    "kp": "ctrl_{s}.kp", "ki": "ctrl_{s}.ki", "dydu": "ctrl_{s}.dydu",
+    "inertia_torque": "ctrl_{s}.inertia_torque", "adhesion_torque": "ctrl_{s}.adhesion_torque",
+    "status": "ctrl_{s}.status",
+}
+_WHEEL_SOURCES = {"Fz": "fz", "Fx": "fx", "Fy": "fy", "lambda": "slip", "alpha": "alpha", "mu": "mu"}
+
+#: the source of every trace column: the driver's pedal, wheel angle and reference speed
+#: applied over sample k are the ones the DVRRT model computed at the end of sample k - 1
+COLUMN_SOURCES = dict(
+    {"t": "dvrrt.time", "x": "dvrrt.x", "y": "dvrrt.y", "y_ref": "dvrrt.y_ref",
+     "psi": "dvrrt.psi", "vx": "dvrrt.vx", "vy": "dvrrt.vy", "r": "dvrrt.r",
+     "delta": "dvrrt.delta@prev", "pedal": "dvrrt.pedal@prev", "v_ref": "dvrrt.v_ref@prev"},
+    **{f"{sig}_{s}": _SIDE_SOURCES[sig].format(s=s) for sig in SIDE_SIGNALS for s in SIDES},
+    **{f"{sig}_{w}": f"dvrrt.{_WHEEL_SOURCES[sig]}_{w}" for sig in WHEEL_SIGNALS for w in WHEELS})
+assert tuple(COLUMN_SOURCES) == COLUMNS
+
 
 class Trace(dict):
     """Column name -> numpy array, one entry per control sample (SI units)."""
@@ -47,82 +105,85 @@ class Trace(dict):
         return len(self["t"])
 
 
-def simulate(scenario: Scenario, cfg: BenchConfig, make_controller: Callable[[str], object],
-             duration: float | None = None, progress: bool = False) -> Trace:
-    """Run `scenario` with one controller per side from `make_controller(side)`."""
-    p = plant_params(cfg)
-    ts = cfg.controller.sample_time
-    substeps = int(round(ts / cfg.bench.plant_step))
-    n_steps = int(round((duration if duration is not None else scenario.duration) / ts))
-    ctrl = {side: make_controller(side) for side in SIDES}
+class ModelRunner:
+    """A registered model stepped on floats (`step(**signals) -> outputs`): its parameters,
+    its state from `initial_state`, and the inputs it declares taken from the signals."""
 
-    vs = vehicle.initial_state(p, scenario.vx0)
-    ds = driver.initial_driver_state()
-    slip = (0.0, 0.0, 0.0, 0.0)
-    g = cfg.driveline.gear_ratio
-    omega0 = g * scenario.vx0 / cfg.vehicle.rolling_radius
-    bs = {side: bench.initial_bench_state(omega0) for side in SIDES}
-    count = {side: bench.encoder_count(bs[side].theta_d, p) for side in SIDES}
-    t_dm = {side: 0.0 for side in SIDES}
-    omega_model = {side: omega0 for side in SIDES}
-    meas = {side: omega0 for side in SIDES}
+    def __init__(self, model, params: dict, ops=FLOAT64):
+        self.model = registry.get(model) if isinstance(model, str) else model
+        self.ops = ops
+        self.params = params_in(params, ops)
+        self.state = self.model.initial_state(self.params, ops)
+        self._names = tuple(s.name for s in self.model.inputs)
+
+    def step(self, **signals) -> dict:
+        c = self.ops.const
+        inputs = {name: c(signals[name]) for name in self._names}
+        self.state, outputs = self.model.step(self.state, inputs, self.params, self.ops)
+        return outputs
+
+
+def plant_params(instance: str, cfg: BenchConfig, scenario: Scenario) -> dict:
+    """The parameters of a plant instance of `SCHEDULE` in a scenario: the model's
+    `scenario_params(cfg, scenario)` where it has scenario data (dvrrt, bench), else its
+    `params_from_config(cfg)`."""
+    model = registry.get(PLANT_MODELS[instance])
+    module = sys.modules[model.step.__module__]
+    scenario_params = getattr(module, "scenario_params", None)
+    return scenario_params(cfg, scenario) if scenario_params else model.params_from_config(cfg)
+
+
+def _source(src):
+    """(instance, signal, previous sample?) of a source, or the number itself."""
+    if not isinstance(src, str):
+        return None, float(src), False
+    ref, _, when = src.partition("@")
+    inst, _, signal = ref.partition(".")
+    return inst, signal, when == "prev"
+
+
+def simulate(scenario: Scenario, cfg: BenchConfig, make_controller: Callable[[str], object],
+             duration: float | None = None, progress: bool = False,
+             make_plant: Callable[[str, object, dict], object] | None = None) -> Trace:
+    """Run `scenario` with one controller per side from `make_controller(side)`.
+
+    make_plant(instance, model, params): the runner of a plant instance (default
+    `ModelRunner`, the Python reference); any object with `step(**signals) -> outputs`
+    and, after construction, `state` (a dict of the reset state) will do, e.g. the
+    generated C of the model."""
+    ts = cfg.controller.sample_time
+    n_steps = int(round((duration if duration is not None else scenario.duration) / ts))
+    make_plant = make_plant or (lambda inst, model, params: ModelRunner(model, params))
+    runners = {inst: make_plant(inst, registry.get(PLANT_MODELS[inst]),
+                                plant_params(inst, cfg, scenario)) for inst in PLANT_MODELS}
+    runners.update({f"ctrl_{side}": make_controller(side) for side in SIDES})
+    # previous sample's outputs: after reset, the producers' state (module docstring)
+    prev = {inst: dict(runners[inst].state) for inst in PLANT_MODELS}
+    cur: dict[str, dict] = {}
+    plan = [(inst, runners[inst], [(name, _source(src)) for name, src in wiring.items()])
+            for inst, _model, wiring in SCHEDULE]
+    columns = [_source(COLUMN_SOURCES[c]) for c in COLUMNS]
 
     rows = np.empty((n_steps, len(COLUMNS)))
     started = time.monotonic()
     next_report = started + 2.0
     for k in range(n_steps):
-        t = k * ts
-        v_ref, dv_ref = scenario.speed.at(t)
-        ds, pedal, delta = driver.driver_step(ds, vs, v_ref, dv_ref, scenario.path, p, ts)
-        r_ref = vcu.yaw_rate_reference(vs.vx, delta, p)
-        cmd_l, cmd_r = vcu.torque_split(pedal, slip[0], slip[1], vs.r, r_ref, p)
-        t_dm["l"] = drive_motor.dm_torque_step(t_dm["l"], cmd_l, omega_model["l"], p, ts)
-        t_dm["r"] = drive_motor.dm_torque_step(t_dm["r"], cmd_r, omega_model["r"], p, ts)
-        positions = vehicle.wheel_positions(vs, p)
-        mu = tuple(scenario.adhesion.mu(xw, "l" if i % 2 == 0 else "r")
-                   for i, (xw, _) in enumerate(positions))
-        vs, vo = vehicle.step(vs, delta, t_dm["l"], t_dm["r"], mu, p, ts)
-        slip = vo.slip_ratio
-        omega_model = {"l": vo.dm_speed_l, "r": vo.dm_speed_r}
-        domega_model = {"l": vo.ddm_speed_l, "r": vo.ddm_speed_r}
-        fx_max = {"l": mu[0] * vo.fz[0], "r": mu[1] * vo.fz[1]}             # (30)
-        t_theory = dict(zip(SIDES, theoretical_load.distributed_load(vs, vo, delta, p)))
-
-        side_values = {}
-        for side in SIDES:
-            t_model = theoretical_load.dm_shaft_load(vo, side, p)
-            out = ctrl[side].step(omega_ref=omega_model[side], domega_ref=domega_model[side],
-                                  omega_meas=meas[side], fx_max=fx_max[side],
-                                  load_model=t_model, enable=1.0)
-            torque_cmd = float(out["torque_cmd"])
-            b = bs[side]
-            for _ in range(substeps):
-                b = bench.bench_step(b, t_dm[side], torque_cmd, p)
-            bs[side] = b
-            new_count = bench.encoder_count(b.theta_d, p)
-            omega_meas_used = meas[side]
-            meas[side] = bench.measured_speed(new_count, count[side], p)
-            count[side] = new_count
-            side_values[side] = (
-                omega_model[side], domega_model[side], b.omega_m, b.omega_d, omega_meas_used,
-                t_dm[side], bench.shaft_torque(b, p), t_theory[side],
-                t_model, torque_cmd, b.t_dyno,
-                float(out["kp"]), float(out["ki"]), float(out["dydu"]),
-                float(out["inertia_torque"]), float(out["adhesion_torque"]), float(out["status"]))
-
-        row = [t + ts, vs.x, vs.y, scenario.path.lateral(vs.x), vs.psi, vs.vx, vs.vy, vs.r,
-               delta, pedal, v_ref]
-        for i in range(len(SIDE_SIGNALS)):
-            row.append(side_values["l"][i])
-            row.append(side_values["r"][i])
-        for quantity in (vo.fz, vo.fx, vo.fy, vo.slip_ratio, vo.slip_angle, mu):
-            row.extend(quantity)
-        rows[k] = row
+        for inst, runner, wiring in plan:
+            signals = {}
+            for name, (src, signal, previous) in wiring:
+                if src is None:
+                    signals[name] = signal
+                else:
+                    signals[name] = (prev if previous else cur)[src][signal]
+            cur[inst] = runner.step(**signals)
+        rows[k] = [float((prev if previous else cur)[src][signal])
+                   for src, signal, previous in columns]
+        prev, cur = cur, prev
 
         if progress and time.monotonic() >= next_report:
             next_report = time.monotonic() + 2.0
             print(f"  {scenario.name}: {100.0 * (k + 1) / n_steps:5.1f} %  "
-                  f"(t = {t:6.1f} s of {n_steps * ts:.1f} s)", file=sys.stderr, flush=True)
+                  f"(t = {k * ts:6.1f} s of {n_steps * ts:.1f} s)", file=sys.stderr, flush=True)
     if progress:
         print(f"  {scenario.name}: done, {n_steps * ts:.1f} s simulated in "
               f"{time.monotonic() - started:.1f} s", file=sys.stderr, flush=True)
