@@ -7,8 +7,12 @@
 #   make clean
 #
 # MODEL     C prefix of the generated model the image runs (default dynogen_ctrl, the
-#           SNPI-RBF; `dynogen models` lists each model's prefix). Any speed controller:
-#           inputs with omega_meas, outputs with torque_cmd and status, parameter ts.
+#           SNPI-RBF; `dynogen models` lists each model's prefix)
+# ROLE      speed-controller (default): inputs with omega_meas (from the speed sensor),
+#           outputs with torque_cmd and status, parameter ts | model: any other model,
+#           every input from the model link (PIL variant only)
+# STATUS    1 (default): the outputs include the uint32 status | 0: no uint32 output
+# PERIOD_US control period in microseconds; 0 (default): the parameters' ts
 # TARGET    cortex-m4f (QEMU mps2-an386, default precision f32)
 #           cortex-m7  (QEMU mps2-an500, default precision f64)
 # PRECISION f32 | f64  (f64 on cortex-m4f runs on software double precision)
@@ -25,6 +29,9 @@ SHELL := /bin/bash
 FW_DIR := $(patsubst %/,%,$(dir $(abspath $(lastword $(MAKEFILE_LIST)))))
 
 MODEL ?= dynogen_ctrl
+ROLE ?= speed-controller
+STATUS ?= 1
+PERIOD_US ?= 0
 TARGET ?= cortex-m4f
 VARIANT ?= production
 FAULT_TEST ?= 0
@@ -55,6 +62,26 @@ ifeq ($(filter $(PRECISION),f32 f64),)
 endif
 ifneq ($(shell echo '$(MODEL)' | grep -Ex '[a-z_][a-z0-9_]*'),$(MODEL))
   $(error MODEL must be a generated model's lower-case C prefix (e.g. dynogen_pi), not '$(MODEL)')
+endif
+ifeq ($(filter $(ROLE),speed-controller model),)
+  $(error ROLE must be speed-controller or model, not '$(ROLE)')
+endif
+ifeq ($(filter $(STATUS),0 1),)
+  $(error STATUS must be 0 or 1, not '$(STATUS)')
+endif
+ifneq ($(shell echo '$(PERIOD_US)' | grep -Ex '[0-9]{1,6}'),$(PERIOD_US))
+  $(error PERIOD_US must be a number of microseconds (0: the parameters' ts), not '$(PERIOD_US)')
+endif
+ifeq ($(ROLE),speed-controller)
+  FW_SPEED := 1
+  ifneq ($(STATUS)$(PERIOD_US),10)
+    $(error ROLE=speed-controller has the status output and the period ts: STATUS=1 PERIOD_US=0)
+  endif
+else
+  FW_SPEED := 0
+  ifeq ($(VARIANT),production)
+    $(error the production firmware runs a speed controller: ROLE=model builds VARIANT=pil only)
+  endif
 endif
 ifeq ($(filter $(VARIANT),production pil),)
   $(error VARIANT must be production or pil, not '$(VARIANT)')
@@ -97,15 +124,19 @@ INCS := -I$(OUT)/include -I$(FW_DIR)/src -I$(FW_DIR)/pil -I$(C_SRC) -I$(GEN_DIR)
 COMMON_CFLAGS := $(CPU_FLAGS) $(CSTD) $(WARN) -ffunction-sections -fdata-sections \
           -fno-common -fstack-usage -MMD -MP $(DEFS) $(INCS)
 CFLAGS := $(COMMON_CFLAGS) $(OPT)
-CTRL_CFLAGS := $(COMMON_CFLAGS) $(CTRL_OPT)
+# sqrt (the generated plant models) is the correctly rounded instruction of the FPU;
+# without errno it is emitted inline, with no library call behind a NaN check (software
+# double on the M4F calls newlib's sqrt, which is correctly rounded too).
+CTRL_CFLAGS := $(COMMON_CFLAGS) $(CTRL_OPT) -fno-math-errno
 # The reset handler's loops must stay loops (no memcpy/memset before .data/.bss exist).
 STARTUP_CFLAGS := -fno-tree-loop-distribute-patterns
-# newlib's libc is linked for memcpy/memset only; there are no system calls, so any
-# use of stdio or another OS service fails to link.
+# newlib's libc is linked for memcpy/memset only, its libm for sqrt in software double
+# precision; there are no system calls, so any use of stdio or another OS service fails
+# to link.
 LDFLAGS := $(CPU_FLAGS) -nostartfiles --specs=nano.specs -T $(FW_DIR)/mps2.ld \
            -Wl,--defsym=FW_STACK_SIZE=$(STACK_SIZE) -Wl,--gc-sections -Wl,--fatal-warnings \
            -Wl,--no-warn-rwx-segments -Wl,-Map=$(OUT)/$(NAME).map -Wl,--cref
-LDLIBS := -lc -lgcc
+LDLIBS := -lm -lc -lgcc
 
 COMMON_SRC := $(FW_DIR)/src/startup.c $(FW_DIR)/src/cpu.c $(FW_DIR)/src/control_loop.c \
               $(FW_DIR)/src/hal_systick.c
@@ -127,7 +158,7 @@ CTRL_OBJ := $(OUT)/ctrl/$(MODEL)_$(PRECISION).o $(OUT)/ctrl/$(MODEL)_params_$(PR
 OBJ := $(FW_OBJ) $(CTRL_OBJ)
 
 # Rebuild everything when the configuration (flags, source folders) changes.
-CONFIG_TEXT := $(MODEL) $(CC) $(CFLAGS) $(CTRL_CFLAGS) $(STARTUP_CFLAGS) $(LDFLAGS) $(LDLIBS) $(C_SRC) $(GEN_DIR)
+CONFIG_TEXT := $(MODEL) $(ROLE) $(STATUS) $(PERIOD_US) $(CC) $(CFLAGS) $(CTRL_CFLAGS) $(STARTUP_CFLAGS) $(LDFLAGS) $(LDLIBS) $(C_SRC) $(GEN_DIR)
 CONFIG_STAMP := $(OUT)/build.cfg
 
 PLUGIN_SRC := $(FW_DIR)/plugin/insn_count.c
@@ -159,7 +190,8 @@ $(CONFIG_STAMP): FORCE
 $(MODEL_HEADER): $(FW_DIR)/src/fw_model.h.in $(CONFIG_STAMP)
 	@mkdir -p $(dir $@)
 	sed -e 's/@MODEL@/$(MODEL)/g' -e 's/@MACRO@/$(MODEL_UPPER)/g' -e 's/@PREC@/$(PRECISION)/g' \
-	    -e 's/@PRECU@/$(PREC_UPPER)/g' $< > $@.tmp && mv $@.tmp $@
+	    -e 's/@PRECU@/$(PREC_UPPER)/g' -e 's/@SPEED@/$(FW_SPEED)/g' -e 's/@STATUS@/$(STATUS)/g' \
+	    -e 's/@PERIOD_US@/$(PERIOD_US)/g' $< > $@.tmp && mv $@.tmp $@
 
 $(OUT)/fw/src/startup.o: $(FW_DIR)/src/startup.c $(CONFIG_STAMP) $(MODEL_HEADER)
 	@mkdir -p $(dir $@)
@@ -198,4 +230,8 @@ clean:
 
 FORCE:
 
+# The dependency files of the last build, unless the configuration changed since (then
+# everything is rebuilt anyway, and a source folder named in them may be gone).
+ifeq ($(shell cat $(CONFIG_STAMP) 2>/dev/null),$(CONFIG_TEXT))
 -include $(OBJ:.o=.d)
+endif

@@ -1,12 +1,15 @@
 """MISRA C:2012 check of the firmware stub with cppcheck's MISRA addon.
 
-    python firmware_stub/misra/check_misra.py [--model PREFIX ...] [--gen-dir DIR] [--c-src DIR]
+    python firmware_stub/misra/check_misra.py [--model PREFIX[,VAR=VALUE...] ...]
+                                              [--gen-dir DIR] [--c-src DIR]
 
 Runs cppcheck 2.10 (`--enable=all`, MISRA addon) over the firmware sources in each
 build configuration (production and PIL, f32 and f64; one configuration at a time,
 since the variants define the same HAL functions) for each model given by its C
-prefix (default dynogen_ctrl), with the model's fw_model.h written by the firmware
-Makefile (`make model-header`), and with the project's rule-text file
+prefix (default dynogen_ctrl) and the firmware Makefile's model variables
+(`dynogen.verify.pil.firmware_vars`: ROLE, STATUS, PERIOD_US; a model of ROLE=model has
+the PIL build only), with the model's fw_model.h written by the Makefile
+(`make model-header`), and with the project's rule-text file
 (codegen/misra/rule_texts.txt, the code generation's MISRA gate; or
 firmware_stub/misra/rule_texts.txt when that one is absent) so every finding
 carries its text. Findings in firmware_stub/ files are checked against the
@@ -59,11 +62,25 @@ def deviations() -> dict[tuple[str, str], str]:
     return out
 
 
-def model_header(model: str, precision: str, gen_dir: Path, c_src: Path, work: Path) -> Path:
+def parse_spec(spec: str) -> tuple[str, dict[str, str]]:
+    """'dynogen_vcu,ROLE=model,STATUS=0' -> ('dynogen_vcu', {'ROLE': 'model', ...})."""
+    prefix, *pairs = spec.split(",")
+    make_vars = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        if not sep or key not in ("ROLE", "STATUS", "PERIOD_US"):
+            raise ValueError(f"--model {spec}: expected PREFIX[,ROLE=..][,STATUS=..][,PERIOD_US=..]")
+        make_vars[key] = value
+    return prefix, make_vars
+
+
+def model_header(model: str, precision: str, gen_dir: Path, c_src: Path, work: Path,
+                 make_vars: dict[str, str] | None = None, variant: str = "pil") -> Path:
     """The folder of fw_model.h for the model and precision, written by the Makefile."""
+    extra = [f"{k}={v}" for k, v in (make_vars or {}).items()]
     r = subprocess.run(["make", "-s", "--no-print-directory", "-C", str(FW), "model-header",
-                        f"MODEL={model}", f"PRECISION={precision}", f"BUILD={work / 'fw'}",
-                        f"GEN_DIR={gen_dir}", f"C_SRC={c_src}"],
+                        f"MODEL={model}", f"PRECISION={precision}", f"VARIANT={variant}",
+                        f"BUILD={work / 'fw'}", f"GEN_DIR={gen_dir}", f"C_SRC={c_src}", *extra],
                        capture_output=True, text=True)
     lines = r.stdout.strip().splitlines()
     if r.returncode != 0 or not lines or not Path(lines[-1]).is_file():
@@ -73,14 +90,14 @@ def model_header(model: str, precision: str, gen_dir: Path, c_src: Path, work: P
 
 
 def run(variant: str, precision: str, gen_dir: Path, c_src: Path, work: Path,
-        model: str = "dynogen_ctrl") -> list[dict]:
+        model: str = "dynogen_ctrl", make_vars: dict[str, str] | None = None) -> list[dict]:
     rule_texts = next((p for p in RULE_TEXT_CANDIDATES if p.is_file()), None)
     args = [f"--rule-texts={rule_texts}"] if rule_texts else []
     cfg = work / f"misra-{model}-{variant}-{precision}.json"
     cfg.write_text(json.dumps({"script": str(ADDON), "args": args}))
     build = work / f"build-{model}-{variant}-{precision}"
     build.mkdir(parents=True, exist_ok=True)
-    include = model_header(model, precision, gen_dir, c_src, work)
+    include = model_header(model, precision, gen_dir, c_src, work, make_vars, variant)
     defs = [f"-DFW_PRECISION_{precision.upper()}"]
     if variant == "pil":
         defs += ["-DFW_PIL", "-DFW_FAULT_TEST=0"]
@@ -111,9 +128,10 @@ def run(variant: str, precision: str, gen_dir: Path, c_src: Path, work: Path,
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--model", action="append", default=None, metavar="PREFIX",
-                    help="C prefix of a generated model to build the firmware for (repeat for "
-                         "several; default dynogen_ctrl)")
+    ap.add_argument("--model", action="append", default=None, metavar="PREFIX[,VAR=VALUE]",
+                    help="C prefix of a generated model to build the firmware for, with the "
+                         "Makefile's ROLE, STATUS, PERIOD_US if not a speed controller (repeat "
+                         "for several; default dynogen_ctrl)")
     ap.add_argument("--gen-dir", type=Path, default=ROOT / "c_src" / "generated")
     ap.add_argument("--c-src", type=Path, default=ROOT / "c_src")
     ap.add_argument("--json", type=Path, default=None, help="write all findings here")
@@ -122,25 +140,31 @@ def main(argv=None) -> int:
         print("check_misra: cppcheck and its MISRA addon are needed: apt-get install cppcheck",
               file=sys.stderr)
         return 2
-    models = a.model or ["dynogen_ctrl"]
-    for model in models:
-        for f in (f"{model}_f32.h", f"{model}_f64.h"):
-            if not (a.gen_dir / f).is_file():
-                print(f"check_misra: {a.gen_dir / f} missing (generated controller C)",
-                      file=sys.stderr)
-                return 2
+    try:
+        specs = [parse_spec(x) for x in (a.model or ["dynogen_ctrl"])]
+    except ValueError as exc:
+        print(f"check_misra: {exc}", file=sys.stderr)
+        return 2
+    models = [m for m, _ in specs]
+    configs = []
+    for model, make_vars in specs:
+        precisions = [p for p in ("f32", "f64") if (a.gen_dir / f"{model}_{p}.h").is_file()]
+        if not precisions:
+            print(f"check_misra: {a.gen_dir / (model + '_f64.h')} missing (generated model C)",
+                  file=sys.stderr)
+            return 2
+        variants = ["pil"] if make_vars.get("ROLE") == "model" else list(VARIANTS)
+        configs += [(model, make_vars, v, p) for v in variants for p in precisions]
     devs = deviations()
     findings = []
     with tempfile.TemporaryDirectory() as tmp:
-        for model in models:
-            for variant in VARIANTS:
-                for precision in ("f32", "f64"):
-                    try:
-                        findings += run(variant, precision, a.gen_dir.resolve(),
-                                        a.c_src.resolve(), Path(tmp), model)
-                    except RuntimeError as exc:
-                        print(f"check_misra: {exc}", file=sys.stderr)
-                        return 2
+        for model, make_vars, variant, precision in configs:
+            try:
+                findings += run(variant, precision, a.gen_dir.resolve(), a.c_src.resolve(),
+                                Path(tmp), model, make_vars)
+            except RuntimeError as exc:
+                print(f"check_misra: {exc}", file=sys.stderr)
+                return 2
     unique = {(f["file"], f["line"], f["rule"]): f for f in findings}
     open_findings, deviated = [], []
     for f in unique.values():

@@ -3,9 +3,9 @@
  * @brief PIL implementation of the HAL's sensor and actuator side.
  *
  * Input record k of the buffer holds the model's inputs in declaration order (the
- * vector file's columns): the model link returns the record, the speed sensor its
- * omega_meas; the torque write records the outputs and the whole controller state of
- * step k and advances k. After the last armed record it stops the control timer, so
+ * vector file's columns): the model link returns the record, a speed controller's
+ * speed sensor its omega_meas; the output write records the outputs and the whole
+ * state of step k and advances k. After the last armed record it stops the control timer, so
  * exactly the armed number of steps runs.
  */
 #include <stdbool.h>
@@ -23,6 +23,7 @@ static volatile uint32_t pil_n_steps;    /* records armed */
 static volatile bool pil_done;
 
 static fw_real_t pil_input_value(uint32_t k, uint32_t signal);
+static void pil_hal_input(uint32_t k, fw_ctrl_in_t *in);
 
 static fw_real_t pil_input_value(uint32_t k, uint32_t signal)
 {
@@ -51,7 +52,8 @@ bool pil_hal_done(void)
     return pil_done;
 }
 
-void pil_hal_input(uint32_t k, fw_ctrl_in_t *in)
+/* decode input record k of the buffer */
+static void pil_hal_input(uint32_t k, fw_ctrl_in_t *in)
 {
     fw_ctrl_in_from_values(&pil_in_buffer[k * FW_CTRL_N_IN], in);
 }
@@ -75,12 +77,14 @@ void hal_init(void)
     pil_hal_arm(0u);
 }
 
+#if FW_CTRL_SPEED_CONTROLLER
 fw_real_t hal_speed_sensor_read(void)
 {
     fw_ctrl_in_t in;
     pil_hal_input(pil_step, &in);
     return in.omega_meas;
 }
+#endif
 
 void hal_model_link_read(fw_real_t values[FW_CTRL_N_IN])
 {
@@ -92,7 +96,7 @@ void hal_model_link_read(fw_real_t values[FW_CTRL_N_IN])
     }
 }
 
-void hal_torque_write(const fw_ctrl_out_t *out)
+void hal_outputs_write(const fw_ctrl_out_t *out)
 {
     const uint32_t k = pil_step;
     if (k < pil_n_steps)

@@ -6,8 +6,8 @@
  * which writes the vector file and reads the result file. One input record holds the
  * model's inputs in declaration order (FW_CTRL_N_IN reals). The layout of one result
  * record is fixed by pil_pack_record() below: the real outputs in declaration order
- * (fw_ctrl_out_values), the status as uint32, then every state element in
- * declaration order, arrays row-major.
+ * (fw_ctrl_out_values), the status as uint32 (if the model has one), then every state
+ * element in declaration order, arrays row-major.
  */
 #ifndef FW_PIL_H
 #define FW_PIL_H
@@ -28,7 +28,7 @@
 /** Bytes of one input record. */
 #define PIL_IN_RECORD_BYTES (PIL_N_INPUTS * PIL_REAL_BYTES)
 /** Bytes of the output kinds in the result header (one per output, padded to 4). */
-#define PIL_KINDS_BYTES ((((FW_CTRL_N_OUT_REALS + 1u) + 3u) / 4u) * 4u)
+#define PIL_KINDS_BYTES ((((FW_CTRL_N_OUT_REALS + FW_CTRL_HAS_STATUS) + 3u) / 4u) * 4u)
 /** Upper bound of one result record (the packed record has no padding). */
 #define PIL_OUT_RECORD_MAX ((uint32_t)(sizeof(fw_ctrl_out_t) + sizeof(fw_ctrl_state_t)))
 
@@ -53,12 +53,6 @@ const uint8_t *pil_hal_record_buffer(void);
 void pil_hal_arm(uint32_t n_steps);
 /** @return true when the armed steps have all been recorded */
 bool pil_hal_done(void);
-/**
- * @brief Decode input record k of the buffer (fw_ctrl_in_from_values).
- * @param[in]  k  record index
- * @param[out] in controller inputs
- */
-void pil_hal_input(uint32_t k, fw_ctrl_in_t *in);
 
 /**
  * @brief Step an instance through the first n_steps input records of the buffer,
@@ -76,8 +70,8 @@ uint32_t pil_hal_replay(fw_ctrl_t *instance, uint32_t n_steps);
 /** @return number of controller outputs (reals and status) */
 uint32_t pil_n_outputs(void);
 /**
- * @brief Output kinds of the result header: 'f' per real output, 'u' for the status,
- *        zero padding to a multiple of 4 bytes.
+ * @brief Output kinds of the result header: 'f' per real output, 'u' for the status
+ *        (if any), zero padding to a multiple of 4 bytes.
  * @param[out] dst PIL_KINDS_BYTES bytes
  */
 void pil_put_output_kinds(uint8_t *dst);

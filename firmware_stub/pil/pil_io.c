@@ -34,7 +34,7 @@ static uint32_t put_reals(uint8_t *dst, uint32_t pos, const fw_real_t *values, u
 
 uint32_t pil_n_outputs(void)
 {
-    return FW_CTRL_N_OUT_REALS + 1u;
+    return FW_CTRL_N_OUT_REALS + FW_CTRL_HAS_STATUS;
 }
 
 void pil_put_output_kinds(uint8_t *dst)
@@ -46,7 +46,7 @@ void pil_put_output_kinds(uint8_t *dst)
         {
             dst[i] = (uint8_t)'f';
         }
-        else if (i == FW_CTRL_N_OUT_REALS)
+        else if (i < (FW_CTRL_N_OUT_REALS + FW_CTRL_HAS_STATUS))
         {
             dst[i] = (uint8_t)'u';
         }
@@ -69,7 +69,8 @@ uint32_t pil_n_params(void)
 
 uint32_t pil_record_bytes(void)
 {
-    return (FW_CTRL_N_OUT_REALS * PIL_REAL_BYTES) + 4u + (FW_CTRL_N_STATE * PIL_REAL_BYTES);
+    return (FW_CTRL_N_OUT_REALS * PIL_REAL_BYTES) + (FW_CTRL_HAS_STATUS * 4u)
+           + (FW_CTRL_N_STATE * PIL_REAL_BYTES);
 }
 
 void pil_pack_record(uint8_t *dst, const fw_ctrl_out_t *out, const fw_ctrl_state_t *state)
@@ -82,8 +83,10 @@ void pil_pack_record(uint8_t *dst, const fw_ctrl_out_t *out, const fw_ctrl_state
     fw_ctrl_out_values(out, pil_outputs);
     fw_ctrl_state_values(state, pil_states);
     p = put_reals(dst, 0u, pil_outputs, FW_CTRL_N_OUT_REALS);
+#if FW_CTRL_HAS_STATUS
     pil_put_u32(&dst[p], out->status);
     p += 4u;
+#endif
     (void)put_reals(dst, p, pil_states, FW_CTRL_N_STATE);
 }
 

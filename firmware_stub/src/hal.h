@@ -29,29 +29,32 @@
 /** Initialise the sensor and actuator side; the torque command starts at zero. */
 void hal_init(void);
 
+#if FW_CTRL_SPEED_CONTROLLER
 /**
  * @brief Read the measured dyno speed.
  * @return speed in rad/s
  */
 fw_real_t hal_speed_sensor_read(void);
+#endif
 
 /**
  * @brief Read this control sample's frame of the real-time model link: one real per
  *        controller input, in the inputs' declaration order (that of
- *        fw_ctrl_in_from_values()). The measured speed is not part of the link: the
- *        control loop takes omega_meas from hal_speed_sensor_read() instead.
+ *        fw_ctrl_in_from_values()). A speed controller's measured speed is not part
+ *        of the link: the control loop takes omega_meas from hal_speed_sensor_read().
  * @param[out] values FW_CTRL_N_IN reals
  */
 void hal_model_link_read(fw_real_t values[FW_CTRL_N_IN]);
 
 /**
- * @brief Send the controller's output to the dyno inverter (torque_cmd) and the
- *        status word to the bench supervisor.
+ * @brief Send the outputs of this sample: a speed controller's torque_cmd to the dyno
+ *        inverter and its status word to the bench supervisor (the PIL build records
+ *        every output and the state instead).
  * @param[in] out controller output of this sample
  */
-void hal_torque_write(const fw_ctrl_out_t *out);
+void hal_outputs_write(const fw_ctrl_out_t *out);
 
-/** Command zero torque at once (fault reaction). */
+/** Command zero torque at once (fault reaction; the PIL build stops the timer). */
 void hal_torque_safe(void);
 
 /**

@@ -48,7 +48,7 @@ void hal_model_link_read(fw_real_t values[FW_CTRL_N_IN])
     }
 }
 
-void hal_torque_write(const fw_ctrl_out_t *out)
+void hal_outputs_write(const fw_ctrl_out_t *out)
 {
     hal_torque_register = out->torque_cmd;
     hal_status_register = out->status;

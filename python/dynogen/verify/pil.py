@@ -6,10 +6,13 @@ its C prefix), a target and a precision, plays a vector set through it under QEM
 compares every output and state element of every step with the Python reference of
 the same model: the target must compute the host's bits (0 ULP).
 
-The firmware runs dyno speed controllers (`firmware_check`): inputs with the measured
-speed omega_meas, outputs with torque_cmd and the uint32 status, the sample time ts
-among the parameters. Every registered speed-controller model qualifies; the vector
-file carries exactly the model's inputs, in declaration order.
+Every registered model runs (`firmware_vars` gives its make variables). A speed
+controller (role "speed-controller": inputs with the measured speed omega_meas, outputs
+with torque_cmd and the uint32 status, the sample time ts among the parameters) runs
+in the production control loop, its speed from the sensor and the rest from the model
+link; any other model (role "model") runs in the PIL build only, every input from the
+link, the period from its ts or the configuration's sample time. The vector file
+carries exactly the model's inputs, in declaration order.
 
 The firmware runs the production control path: the SysTick interrupt at the
 parameters' sample time calls the generated step through the HAL, whose PIL
@@ -29,10 +32,11 @@ Metrics (pil.json):
   whole control interrupt path (exception frame, handler, tick, step);
 - state RAM: sizeof of the instance, state and parameter structs on the target.
 
-The targets of issue 5 (`LIMITS`) apply to every model the firmware runs: each is a
-dyno speed controller in the same control slot of the same board, so the budget of one
-step is the same (instructions per step on the FPU-native configurations, controller
-.text, step stack, production warnings).
+The targets of issue 5 (`LIMITS`) apply to every speed controller: each runs in the same
+control slot of the same board, so the budget of one step is the same (instructions per
+step on the FPU-native configurations, controller .text, step stack, production
+warnings). Other models are reported without targets, their code size from the PIL
+image (they have no production image).
 
 `check_tools` names the Debian packages when the cross compiler, newlib or QEMU is
 missing.
@@ -112,7 +116,8 @@ FIRMWARE_INTERFACE = ("input omega_meas (the speed sensor)", "real output torque
 
 
 def firmware_check(model: Model, params: dict) -> list[str]:
-    """What the model lacks of the firmware's speed-controller interface (empty: none)."""
+    """What the model lacks of the production firmware's speed-controller interface
+    (empty: none)."""
     iface = model.interface(params)
     outs = {s.name: s for s in iface.outputs}
     missing = []
@@ -126,6 +131,31 @@ def firmware_check(model: Model, params: dict) -> list[str]:
     if not any(s.name == "ts" and not s.shape for s in iface.params):
         missing.append(FIRMWARE_INTERFACE[3])
     return missing
+
+
+def firmware_vars(model: Model, params: dict, cfg=None) -> dict[str, str]:
+    """The firmware Makefile's model variables (MODEL, ROLE, STATUS, PERIOD_US) for
+    `model`; PilError when the firmware cannot run it."""
+    from .layout import Layout
+    lay = Layout.of(model, params)
+    if model.role == "speed-controller":
+        missing = firmware_check(model, params)
+        if missing:
+            raise PilError(f"speed controller {model.name} cannot run in the firmware stub: "
+                           f"it lacks the {'; the '.join(missing)}")
+        return {"MODEL": model.c_prefix, "ROLE": "speed-controller", "STATUS": "1",
+                "PERIOD_US": "0"}
+    if lay.u32_outputs not in ((), ("status",)):
+        raise PilError(f"model {model.name}: the firmware records one uint32 output named "
+                       f"status, not {', '.join(lay.u32_outputs)}")
+    if any(s.name == "ts" and not s.shape for s in lay.iface.params):
+        period = 0                                  # the model's own ts
+    else:
+        from ..config import load_config
+        ts = (cfg if cfg is not None else load_config()).controller.sample_time
+        period = max(1, int(round(ts * 1e6)))
+    return {"MODEL": model.c_prefix, "ROLE": "model", "STATUS": "1" if lay.u32_outputs else "0",
+            "PERIOD_US": str(period)}
 
 
 def model_sources(model: Model, precision: str) -> tuple[str, str, str]:
@@ -209,11 +239,16 @@ class Build:
 
 def build_image(target: str, precision: str, variant: str, build_root: Path | None = None,
                 c_src: Path | None = None, gen_dir: Path | None = None,
-                fault_test: int = 0, model: Model | str | None = None) -> Build:
+                fault_test: int = 0, model: Model | str | None = None, cfg=None) -> Build:
     """Build one firmware image of `model` (default: the registry's default model) with
-    the firmware Makefile (MODEL=<C prefix>); PilError on failure."""
+    the firmware Makefile (`firmware_vars`: MODEL=<C prefix>, ROLE, ...); PilError on
+    failure. cfg: the configuration of a model without ts (its control period)."""
     tgt = TARGETS[target]
     model = resolve_model(model)
+    if cfg is None:
+        from ..config import load_config
+        cfg = load_config()
+    make_vars = firmware_vars(model, model.params_from_config(cfg), cfg)
     c_src0, gen0 = default_c_dirs()
     c_src = Path(c_src or c_src0).resolve()
     gen_dir = Path(gen_dir or gen0).resolve()
@@ -224,7 +259,7 @@ def build_image(target: str, precision: str, variant: str, build_root: Path | No
             raise PilError(f"{f} is missing: generate the controller C first "
                            f"(dynogen codegen --model {model.name} --out {gen_dir})")
     cmd = ["make", "--no-print-directory", f"-j{min(4, os.cpu_count() or 1)}",
-           "-C", str(firmware_dir()), "image", f"MODEL={model.c_prefix}",
+           "-C", str(firmware_dir()), "image", *[f"{k}={v}" for k, v in make_vars.items()],
            f"TARGET={tgt.name}", f"PRECISION={precision}", f"VARIANT={variant}",
            f"FAULT_TEST={fault_test}", f"BUILD={build_root}", f"C_SRC={c_src}",
            f"GEN_DIR={gen_dir}"]
@@ -445,18 +480,18 @@ def run_pil(target: str, precision: str | None, vectors: VectorSet, out_dir: Pat
                        f"only, not {precision}")
     cfg = cfg if cfg is not None else load_config()
     params = model.params_from_config(cfg)
-    missing = firmware_check(model, params)
-    if missing:
-        raise PilError(f"model {model.name} cannot run in the firmware stub, which runs dyno "
-                       f"speed controllers: it lacks the {'; the '.join(missing)}")
+    speed = firmware_vars(model, params, cfg)["ROLE"] == "speed-controller"
     vectors = model_vectors(model, vectors)
     tools = check_tools()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
 
     say(f"building the firmware ({model.name}, {target}, {precision}) ...")
-    prod = build_image(target, precision, "production", build_root, c_src, gen_dir, model=model)
-    pil = build_image(target, precision, "pil", build_root, c_src, gen_dir, model=model)
+    # the production image is a speed controller's; another model has the PIL image only
+    prod = build_image(target, precision, "production", build_root, c_src, gen_dir,
+                       model=model, cfg=cfg) if speed else None
+    pil = build_image(target, precision, "pil", build_root, c_src, gen_dir, model=model, cfg=cfg)
+    sized = prod or pil
     plugin = build_plugin(build_root)
     syms = symbols(pil.elf)
     step_name = f"{model.c_prefix}_step_{precision}"
@@ -487,7 +522,7 @@ def run_pil(target: str, precision: str | None, vectors: VectorSet, out_dir: Pat
                     "seed": vectors.seed, "columns": list(vectors.names)},
         "run": {"qemu_seconds": round(run.seconds, 2), "exit_status": run.returncode,
                 "timed_out": run.timed_out},
-        "images": {"pil": pil.elf.name, "production": prod.elf.name},
+        "images": {"pil": pil.elf.name, "production": prod.elf.name if prod else None},
     }
 
     def finish(passed: bool, problem: str | None = None) -> dict:
@@ -524,6 +559,10 @@ def run_pil(target: str, precision: str | None, vectors: VectorSet, out_dir: Pat
         "mismatching_signals": {s.name: s.as_dict() for s in cmp.mismatching()},
         "summary": cmp.summary(),
     }
+    nan_only = not cmp.equal and not cmp.problems and nan_encoding_only(ref, got)
+    report["equivalence"]["only_nan_encodings_differ"] = nan_only
+    if nan_only:
+        report["equivalence"]["note"] = NAN_ENCODING_NOTE
 
     counts_file = out_dir / "insn_counts.bin"
     counts = np.fromfile(counts_file, dtype="<u4") if counts_file.exists() else np.zeros(0, "<u4")
@@ -536,14 +575,16 @@ def run_pil(target: str, precision: str | None, vectors: VectorSet, out_dir: Pat
         report["instructions_per_step"]["per_sequence"] = _sequence_instruction_stats(vectors, counts)
         insn_max = int(counts.max())
 
-    sizes = code_size(prod.map, precision, model)
+    sizes = code_size(sized.map, precision, model)
     report["code_size"] = {
         "controller": sizes["controller"], "controller_objects": sizes["controller_objects"],
         "library_text": sizes["library_text"], "library_text_total": sizes["library_text_total"],
-        "source": "linker map of the production image (after --gc-sections)",
-        "production_image": elf_size(prod.elf), "pil_image": elf_size(pil.elf),
+        "source": "linker map of the production image (after --gc-sections)" if prod else
+                  "linker map of the PIL image (after --gc-sections; no production image for a "
+                  "model that is not a speed controller: the flat views count too)",
+        "production_image": elf_size(prod.elf) if prod else None, "pil_image": elf_size(pil.elf),
     }
-    su_prod = stack_usage(prod.folder)
+    su_prod = stack_usage(sized.folder)
     objs = controller_objects(model, precision)
     su_ctrl = [r for r in su_prod if r["object"] in objs]
     step_frame = next((r["bytes"] for r in su_ctrl if r["function"] == step_name), None)
@@ -565,17 +606,22 @@ def run_pil(target: str, precision: str | None, vectors: VectorSet, out_dir: Pat
     }
     report["ram"] = {"instance_bytes": m.get("instance_bytes"), "state_bytes": m.get("state_bytes"),
                      "params_bytes": m.get("params_bytes")}
-    report["build"] = {"production_warnings": prod.warnings, "pil_warnings": pil.warnings,
-                       "production_messages": prod.output.strip()[-2000:]}
+    report["build"] = {"production_warnings": prod.warnings if prod else None,
+                       "pil_warnings": pil.warnings,
+                       "production_messages": prod.output.strip()[-2000:] if prod else ""}
     timed = precision in tgt.timed_precisions
+    note = None if speed else "not a speed controller: the issue's targets are the speed " \
+                              "controllers'"
     report["targets"] = {
         "instructions_per_step_max": _target(
-            insn_max, LIMITS["instructions_per_step"], timed,
-            None if timed else "software double precision on the M4F: no target"),
+            insn_max, LIMITS["instructions_per_step"], timed and speed,
+            note or (None if timed else "software double precision on the M4F: no target")),
         "controller_text_bytes": _target(sizes["controller"][".text"],
-                                         LIMITS["controller_text_bytes"]),
-        "step_stack_bytes": _target(m.get("step_stack_peak"), LIMITS["stack_bytes"]),
-        "production_warnings": _target(prod.warnings, LIMITS["production_warnings"]),
+                                         LIMITS["controller_text_bytes"], speed, note),
+        "step_stack_bytes": _target(m.get("step_stack_peak"), LIMITS["stack_bytes"], speed,
+                                    note),
+        "production_warnings": _target(prod.warnings if prod else None,
+                                       LIMITS["production_warnings"], speed, note),
     }
     report["firmware_metrics"] = m
     targets_met = all(t["met"] for t in report["targets"].values() if t["applies"])
@@ -584,6 +630,8 @@ def run_pil(target: str, precision: str | None, vectors: VectorSet, out_dir: Pat
     problem = None
     if not cmp.equal:
         problem = "not bit-identical to the Python reference:\n" + cmp.summary()
+        if nan_only:
+            problem += "\n" + NAN_ENCODING_NOTE
     elif not targets_met and enforce_targets:
         problem = "targets missed: " + ", ".join(
             f"{k} {t['value']} > {t['limit']}" for k, t in report["targets"].items()
@@ -591,18 +639,41 @@ def run_pil(target: str, precision: str | None, vectors: VectorSet, out_dir: Pat
     return finish(cmp.equal and (targets_met or not enforce_targets), problem)
 
 
+#: why a run can differ in NaNs only (see nan_encoding_only)
+NAN_ENCODING_NOTE = (
+    "every difference is a NaN against a NaN with other bits: a NaN the step creates by an "
+    "invalid operation (inf - inf, 0 * inf, ...) is the FPU's default NaN, with the sign "
+    "bit set on x86 (where the reference runs) and clear on the Cortex-M; an input NaN "
+    "propagates unchanged on both. A model that never computes with a non-finite value "
+    "(the speed controllers' input guard) has none")
+
+
+def nan_encoding_only(reference: Results, got: Results) -> bool:
+    """True when every differing value is a NaN in both runs (other sign or payload)."""
+    from .reference import bits_equal
+    for (_, ref), (_, val) in zip(reference.signals(), got.signals()):
+        if ref.dtype.kind != "f":
+            if not np.array_equal(ref, val):
+                return False
+            continue
+        bad = ~bits_equal(ref, val)
+        if bad.any() and not (np.isnan(ref[bad]) & np.isnan(val[bad])).all():
+            return False
+    return True
+
+
 def read_firmware_results(path: Path, model: Model, params: dict) -> Results:
     """Read the firmware's result file (no names block) with the model's declarations.
 
     The firmware packs the real outputs in declaration order (the generated out_values
-    view), then the status; the result is returned in the model's declaration order.
-    FormatError when the counts or kinds differ from the model's."""
+    view), then the status (if any); the result is returned in the model's declaration
+    order. FormatError when the counts or kinds differ from the model's."""
     lay = Layout.of(model, params)
-    reals = lay.real_outputs
-    got = read_results(path, reals + ("status",), lay.state_elements, lay.param_elements)
-    if tuple(got.output_kinds) != ("f",) * len(reals) + ("u",):
+    reals, u32 = lay.real_outputs, lay.u32_outputs
+    got = read_results(path, reals + u32, lay.state_elements, lay.param_elements)
+    if tuple(got.output_kinds) != ("f",) * len(reals) + ("u",) * len(u32):
         raise FormatError(f"{path}: output kinds {''.join(got.output_kinds)}, the model "
-                          f"{model.name} packs {'f' * len(reals)}u")
+                          f"{model.name} packs {'f' * len(reals) + 'u' * len(u32)}")
     return Results(got.precision, lay.output_names, lay.output_kinds, got.state_names,
                    got.outputs, got.state, got.params, got.param_names, got.metrics)
 
