@@ -237,6 +237,32 @@ def test_open_loop_model_in_the_pil(open_loop_models, tmp_path, name, target, pr
     assert "default NaN" in whole["problem"]
 
 
+#: the registered models that are not speed controllers (the plant: dvrrt, vcu, ...)
+OTHER_MODELS = [m.name for m in registry.models() if m.role != "speed-controller"]
+
+
+@pytest.mark.parametrize("target,precision", [("cortex-m7", "f64"), ("cortex-m4f", "f32")])
+@pytest.mark.parametrize("name", OTHER_MODELS)
+def test_registered_models_in_the_pil(tmp_path, name, target, precision):
+    """Every registered model that is no speed controller, over its own vector set (bad
+    values included): bit-identical, or differing only in the encoding of NaNs the step
+    creates by invalid operations (x86's default NaN against the Cortex-M's); any other
+    difference fails. A model not generated in the precision is refused by name."""
+    model = registry.get(name)
+    v = generate_vectors(model, scale=0.3)
+    if precision not in model.precisions:
+        with pytest.raises(PilError, match=f"only, not {precision}"):
+            run_pil(target, precision, v, tmp_path / "o", gen_dir=GEN_DIR, model=model)
+        return
+    report = run_pil(target, precision, v, tmp_path / "o", gen_dir=GEN_DIR, model=model)
+    eq = report["equivalence"]
+    assert report["run"]["exit_status"] == 0, report.get("problem")
+    assert eq["bit_identical"] or eq["only_nan_encodings_differ"], eq["summary"]
+    assert report["firmware_metrics"]["steps_run"] == v.n_steps
+    assert report["images"]["production"] is None
+    assert not any(t["applies"] for t in report["targets"].values())
+
+
 def test_production_image_is_a_speed_controllers(open_loop_models):
     model, gen = open_loop_models["toy-lowpass"]
     with pytest.raises(PilError, match="production firmware runs a speed controller"):
