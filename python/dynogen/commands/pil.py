@@ -81,6 +81,7 @@ def summary(report: dict, folder: str) -> dict:
             "precision": report["precision"], "folder": folder,
             "passed": report.get("passed"), "equivalent": report.get("equivalent", False),
             "targets_met": report.get("targets_met"), "max_ulp": eq.get("max_ulp"),
+            "only_nan_encodings_differ": eq.get("only_nan_encodings_differ", False),
             "steps": report["vectors"]["steps"],
             "instructions_per_step": {k: ins.get(k) for k in ("min", "mean", "max")},
             "step_stack_bytes": st.get("measured_step_peak_bytes"),
@@ -88,6 +89,10 @@ def summary(report: dict, folder: str) -> dict:
             "controller_text_bytes": size.get(".text"),
             "controller_rodata_bytes": size.get(".rodata"),
             "problem": report.get("problem")}
+
+
+def _bytes(value) -> str:
+    return "-" if value is None else f"{value} B"
 
 
 def format_table(rows: list[dict]) -> str:
@@ -98,8 +103,10 @@ def format_table(rows: list[dict]) -> str:
         i = r["instructions_per_step"]
         insn = (f"{i['min']} / {i['mean']:.0f} / {i['max']}" if i.get("max") is not None
                 else "-")
-        body.append((r["model"], r["target"], r["precision"], "yes" if r["equivalent"] else "NO",
-                     insn, f"{r['step_stack_bytes']} B", f"{r['controller_text_bytes']} B",
+        same = ("yes" if r["equivalent"] else
+                "NaN encodings" if r["only_nan_encodings_differ"] else "NO")
+        body.append((r["model"], r["target"], r["precision"], same, insn,
+                     _bytes(r["step_stack_bytes"]), _bytes(r["controller_text_bytes"]),
                      "yes" if r["passed"] else "NO"))
     widths = [max(len(str(x)) for x in col) for col in zip(head, *body)]
     lines = ["  ".join(str(x).ljust(w) for x, w in zip(row, widths)).rstrip()
