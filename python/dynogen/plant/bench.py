@@ -56,21 +56,23 @@ def initial_bench_state(omega0, t_dyno: float = 0.0, ops=FLOAT64) -> BenchState:
     return BenchState(zero, zero, omega0, omega0, ops.const(t_dyno))
 
 
-def _dyno_command(t_cmd, omega_d, p, ops):
-    c = ops.const
+def dyno_command_limit(t_cmd, p, ops=FLOAT64):
+    """The dyno command clipped to +-dyno_torque_max."""
     t_max = p.dyno_torque_max
-    cmd = ops.where(t_cmd > t_max, t_max, ops.where(t_cmd < -t_max, -t_max, t_cmd))
-    motoring_too_fast = ops.logic_and(ops.fabs(omega_d) >= p.dyno_speed_max,
-                                      cmd * omega_d > c(0.0))
-    return ops.where(motoring_too_fast, c(0.0), cmd)
+    return ops.where(t_cmd > t_max, t_max, ops.where(t_cmd < -t_max, -t_max, t_cmd))
 
 
-def advance(s: BenchState, t_dm, t_dyno_cmd, rows, theta_row, p, ops=FLOAT64) -> BenchState:
+def advance(s: BenchState, t_dm, t_dyno_cmd, rows, theta_row, p, ops=FLOAT64,
+            limited=None) -> BenchState:
     """One exact (zero-order hold) step with the rows of its discretisation (see
-    params._rows): z(k+1) = rows . (z, u), theta_d(k+1) = theta_d(k) + theta_row . (z, u)."""
-    u2 = _dyno_command(t_dyno_cmd, s.omega_d, p, ops)
-    tw = s.theta_m - s.theta_d
+    params._rows): z(k+1) = rows . (z, u), theta_d(k+1) = theta_d(k) + theta_row . (z, u).
+    limited: `dyno_command_limit(t_dyno_cmd)`, if already known."""
+    zero = ops.const(0.0)
+    cmd = dyno_command_limit(t_dyno_cmd, p, ops) if limited is None else limited
     wm, wd, td = s.omega_m, s.omega_d, s.t_dyno
+    motoring_too_fast = ops.logic_and(ops.fabs(wd) >= p.dyno_speed_max, cmd * wd > zero)
+    u2 = ops.where(motoring_too_fast, zero, cmd)           # no motoring beyond top speed
+    tw = s.theta_m - s.theta_d
     r0, r1, r2, r3 = rows
     h = theta_row
     tw1 = r0[0] * tw + r0[1] * wm + r0[2] * wd + r0[3] * td + r0[4] * t_dm + r0[5] * u2
@@ -181,9 +183,11 @@ def step(state: dict, inputs: dict, p: dict, ops) -> tuple[dict, dict]:
     """One control sample: the sub-steps of the exact shaft, then the encoder."""
     pv = ParamView.of(p)
     s = BenchState(*(state[name] for name in BenchState._fields))
+    t_dm, cmd = inputs["t_dm"], inputs["torque_cmd"]
+    limited = dyno_command_limit(cmd, pv, ops)             # the same over the sub-steps
+    rows = p["zoh_rows"]
     for j, theta_row in enumerate(p["zoh_theta"]):          # the plant sub-steps
-        rows = p["zoh_rows"][4 * j:4 * j + 4]
-        s = advance(s, inputs["t_dm"], inputs["torque_cmd"], rows, theta_row, pv, ops)
+        s = advance(s, t_dm, cmd, rows[4 * j:4 * j + 4], theta_row, pv, ops, limited)
     count = encoder_count(s.theta_d, pv, ops)
     omega_meas = measured_speed(count, state["count"], pv, ops)
     new = dict(s._asdict(), count=count, omega_meas=omega_meas)

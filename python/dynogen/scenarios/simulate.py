@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import sys
 import time
+from operator import itemgetter
 from typing import Callable
 
 import numpy as np
@@ -162,7 +163,18 @@ def simulate(scenario: Scenario, cfg: BenchConfig, make_controller: Callable[[st
     cur: dict[str, dict] = {}
     plan = [(inst, runners[inst], [(name, _source(src)) for name, src in wiring.items()])
             for inst, _model, wiring in SCHEDULE]
-    columns = [_source(COLUMN_SOURCES[c]) for c in COLUMNS]
+    # the columns read per (instance, sample) group in one itemgetter call, then put in order
+    groups: dict[tuple[str, bool], list[str]] = {}
+    where_in_row = []
+    for c in COLUMNS:
+        inst, signal, previous = _source(COLUMN_SOURCES[c])
+        names = groups.setdefault((inst, previous), [])
+        where_in_row.append((list(groups).index((inst, previous)), len(names)))
+        names.append(signal)
+    getters = [(inst, previous, itemgetter(*names) if len(names) > 1 else
+                (lambda d, n=names[0]: (d[n],)))
+               for (inst, previous), names in groups.items()]
+    order = np.array([sum(len(n) for n in list(groups.values())[:g]) + i for g, i in where_in_row])
 
     rows = np.empty((n_steps, len(COLUMNS)))
     started = time.monotonic()
@@ -176,8 +188,10 @@ def simulate(scenario: Scenario, cfg: BenchConfig, make_controller: Callable[[st
                 else:
                     signals[name] = (prev if previous else cur)[src][signal]
             cur[inst] = runner.step(**signals)
-        rows[k] = [float((prev if previous else cur)[src][signal])
-                   for src, signal, previous in columns]
+        values = []
+        for inst, previous, get in getters:
+            values.extend(get((prev if previous else cur)[inst]))
+        rows[k] = np.array(values, dtype=float)[order]
         prev, cur = cur, prev
 
         if progress and time.monotonic() >= next_report:
