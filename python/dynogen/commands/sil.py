@@ -1,0 +1,127 @@
+"""`dynogen sil`: the whole HIL loop as one C executable (software in the loop)."""
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing
+import sys
+import time
+from pathlib import Path
+
+from .. import registry
+from ..config import load_config
+from ..scenarios.definitions import SCENARIOS, build_scenario
+from .output import staged_output
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "sil", help="run a scenario with the generated C of every model in one executable",
+        description="Software in the loop: the generated C of the plant models (vcu, drive "
+                    "motors, dvrrt, bench sides) and of the speed controller (one instance per "
+                    "side), stepped by a fixed-step scheduler in C generated from the schedule "
+                    "of `dynogen simulate`, compiled into one executable (cached under "
+                    "build/sil/). Writes trace.csv, metrics.json and the figures as `dynogen "
+                    "simulate` does (in f64 the trace is bit for bit the same) and sil.json "
+                    "(steps, simulated and loop wall seconds, realtime_factor).")
+    p.add_argument("--scenario", required=True, choices=SCENARIOS, help="test condition")
+    controllers = tuple(m.name for m in registry.speed_controllers())
+    p.add_argument("--controller", default=registry.DEFAULT, choices=controllers,
+                   help=f"dyno speed controller (default: {registry.DEFAULT})")
+    p.add_argument("--precision", default="f64", choices=("f64", "f32"),
+                   help="the controller's precision; f32: converted at its boundary, the "
+                        "plant stays f64 (default: f64)")
+    p.add_argument("--config", type=Path, default=None,
+                   help="bench configuration TOML (default: the shipped bench.toml)")
+    p.add_argument("--duration", type=float, default=None,
+                   help="simulated seconds (default: the scenario's full length)")
+    p.add_argument("--realtime", action="store_true",
+                   help="pace the loop at the control rate (absolute deadlines on "
+                        "CLOCK_MONOTONIC); sil.json reports step times and overruns")
+    p.add_argument("--profile", action="store_true",
+                   help="also time each instance's step (sil.json ns_per_step_of)")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    p.add_argument("--out", type=Path, required=True, help="output folder (replaced when complete)")
+    p.set_defaults(run=run)
+
+
+def _plot(trace, folder, title) -> None:
+    from ..scenarios.plots import plot_trace
+    plot_trace(trace, folder, title)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..scenarios.metrics import compare_controllers_text, compute_metrics
+    from ..scenarios.simulate import write_trace_csv
+    from ..sil.build import BuildError
+    from ..sil.harness import PlanError
+    from ..sil.loop import run_sil
+    from ..sil.run import RunError
+
+    def err(msg: str) -> None:
+        print(f"dynogen sil: {msg}", file=sys.stderr)
+
+    if args.duration is not None and not args.duration > 0.0:
+        err(f"--duration {args.duration} must be positive")
+        return 2
+    if args.realtime and args.profile:
+        err("--realtime and --profile exclude each other")
+        return 2
+    model = registry.get(args.controller)
+    if args.precision not in model.precisions:
+        err(f"{model.name} is not generated in {args.precision}")
+        return 2
+    cfg = load_config(args.config)
+    scenario = build_scenario(args.scenario, cfg)
+    mode = "realtime" if args.realtime else ("profile" if args.profile else "run")
+
+    def progress(msg: str) -> None:
+        print(f"  {msg}", file=sys.stderr, flush=True)
+
+    started = time.perf_counter()
+    print(f"sil: {scenario.name} with {model.name} ({args.precision}) ...", file=sys.stderr,
+          flush=True)
+    try:
+        trace, facts = run_sil(scenario, model, cfg, args.precision, args.duration, mode, progress)
+    except PlanError as exc:
+        err(f"the schedule cannot be built: {exc}")
+        return 1
+    except BuildError as exc:
+        err(f"build failed: {exc}")
+        return 1
+    except RunError as exc:
+        err(f"the executable failed: {exc}")
+        return 1
+    ts = cfg.controller.sample_time
+    with staged_output(args.out) as out:
+        plotter = None
+        if not args.no_plots:       # the figures in a second process while the CSV is written
+            plotter = multiprocessing.get_context("fork").Process(
+                target=_plot, args=(trace, out, f"{scenario.name}, {model.name} (SIL)"))
+            plotter.start()
+        metrics = compute_metrics(trace, ts, scenario.name)
+        metrics.update({"scenario": scenario.name, "controller": model.name})
+        if args.precision != "f64":
+            metrics["precision"] = args.precision
+        write_trace_csv(trace, out / "trace.csv")
+        (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+        if plotter is not None:
+            plotter.join()
+            if plotter.exitcode != 0:
+                raise OSError(f"the figures could not be drawn (exit {plotter.exitcode})")
+        facts["targets_met"] = all(t["met"] for t in metrics["targets"].values() if t["gated"])
+        facts["command_wall_s"] = time.perf_counter() - started
+        (out / "sil.json").write_text(json.dumps(facts, indent=2) + "\n")
+    print(compare_controllers_text(scenario.name, {model.name: metrics}))
+    print(f"sil: {facts['steps']} samples, {facts['simulated_s']:g} s simulated in "
+          f"{facts['loop_wall_s']:.4f} s of loop: realtime_factor {facts['realtime_factor']:.0f}"
+          f" ({facts['ns_per_step']:.0f} ns per sample)")
+    if mode == "realtime":
+        rt = facts["realtime"]
+        print(f"sil: realtime: step max {rt['step_ns_max']} ns, p99 {rt['step_ns_p99']} ns, "
+              f"wake-up jitter {rt['jitter_ns']} ns, overruns {rt['overruns']}")
+    if mode == "profile":
+        print("sil: ns per step: " + ", ".join(f"{k} {v:.0f}" for k, v in
+                                                facts["ns_per_step_of"].items()))
+    print(f"results written to {args.out}")
+    return 0

@@ -1,0 +1,186 @@
+"""The C scheduler of the SIL executable, rendered from the schedule of `scenarios.simulate`.
+
+Takes the controller model, its precision and the parameters of every instance; gives
+the `Plan` of the run: per instance of `SCHEDULE` (in its order) the model, precision,
+parameter elements (their offsets in the one parameter file), the input assignments
+from its sources, the outputs it must keep for the next sample ("@prev"), and per trace
+column of `COLUMN_SOURCES` the C expression that reads it; and `Plan.c_text()`, the
+text of templates/sil.c.j2. Nothing here names a signal: every name comes from
+simulate's tables and the models' declarations.
+
+Sources "inst.signal" read the instance's outputs of this sample (`O_<inst>.signal`),
+"inst.signal@prev" those of the previous sample (`P_<inst>.signal`, set after reset to
+the reset state's element of the same name, as simulate does), numbers are constants
+(C99 hexadecimal literals, exact). Values cross a precision boundary by an explicit C
+conversion: float64 -> float32 rounds to nearest at the controller's inputs (what the
+firmware does), float32 -> float64 is exact at its outputs; uint32 outputs (status
+words) are converted to float64 for the trace, as simulate's rows hold them.
+"""
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass, field
+from importlib import resources
+
+import jinja2
+
+from .. import __version__
+from ..model import Model
+from ..scenarios import simulate as sim
+from ..verify.layout import Layout
+
+REAL_C = {"f64": "float64_t", "f32": "float32_t"}
+
+
+class PlanError(ValueError):
+    """The schedule cannot be turned into C (a missing source, an unknown signal)."""
+
+
+@dataclass
+class Instance:
+    name: str
+    model: Model
+    precision: str
+    layout: Layout
+    param_offset: int
+    params: list = field(default_factory=list)       # (element, index in the file)
+    inputs: list = field(default_factory=list)       # (field, C expression)
+    prev: list = field(default_factory=list)         # output names kept for the next sample
+
+    @property
+    def prefix(self) -> str:
+        return self.model.c_prefix
+
+    @property
+    def sfx(self) -> str:
+        return "_" + self.precision
+
+    @property
+    def real(self) -> str:
+        return REAL_C[self.precision]
+
+    def output_type(self, signal: str) -> str:
+        for s in self.layout.outputs:
+            if s.name == signal:
+                if s.shape:
+                    raise PlanError(f"{self.name}.{signal} is an array, not a signal")
+                return "uint32_t" if s.ctype == "uint32" else self.real
+        raise PlanError(f"{self.name} ({self.model.name}) has no output {signal!r}: "
+                        f"it has {', '.join(self.layout.output_names)}")
+
+
+@dataclass
+class Plan:
+    instances: list
+    columns: list                                    # (column name, C expression)
+    n_params: int
+
+    def template_context(self) -> dict:
+        from dynogen.codegen.generate import file_names
+        headers = []
+        for inst in self.instances:
+            h = file_names(inst.model, inst.precision)[0]
+            if h not in headers:
+                headers.append(h)
+        return {"version": __version__, "instances": [_view(i) for i in self.instances],
+                "columns": self.columns, "n_params": self.n_params, "headers": headers}
+
+    def c_text(self) -> str:
+        return _environment().get_template("sil.c.j2").render(**self.template_context())
+
+    def model_precisions(self) -> list[tuple[Model, str]]:
+        """(model, precision) of the generated C the executable links, each once."""
+        out = []
+        for inst in self.instances:
+            if (inst.model, inst.precision) not in out:
+                out.append((inst.model, inst.precision))
+        return out
+
+
+def _view(i: Instance) -> dict:
+    return {"name": i.name, "model": i.model.name, "prefix": i.prefix, "sfx": i.sfx,
+            "real": i.real, "precision": i.precision, "params": i.params,
+            "inputs": i.inputs, "prev": i.prev}
+
+
+@functools.lru_cache(maxsize=1)
+def _environment() -> jinja2.Environment:
+    text = resources.files("dynogen.sil").joinpath("templates", "sil.c.j2").read_text("utf-8")
+    return jinja2.Environment(loader=jinja2.DictLoader({"sil.c.j2": text}),
+                              undefined=jinja2.StrictUndefined, trim_blocks=True,
+                              lstrip_blocks=True, keep_trailing_newline=True, autoescape=False)
+
+
+def _literal(value: float, real: str) -> str:
+    if not math.isfinite(value):
+        raise PlanError(f"constant source {value!r} is not finite")
+    text = float(value).hex()
+    return text if real == "float64_t" else f"({real}){text}"
+
+
+def _convert(expr: str, have: str, want: str) -> str:
+    return expr if have == want else f"({want})({expr})"
+
+
+def plan(controller: Model, precision: str, params: dict[str, dict]) -> Plan:
+    """The plan of a run: `params` maps every instance of `SCHEDULE` to its SI
+    parameters (`sim.plant_params`, the controller's `params_from_config`)."""
+    if precision not in controller.precisions:
+        raise PlanError(f"{controller.name} is not generated in {precision}")
+    instances: dict[str, Instance] = {}
+    offset = 0
+    from .. import registry
+    for name, model_name, _wiring in sim.SCHEDULE:
+        if model_name == sim.CONTROLLER:
+            model, p = controller, precision
+        else:
+            model = registry.get(model_name)
+            p = "f64"
+        if p not in model.precisions:
+            raise PlanError(f"model {model.name} is not generated in {p}")
+        lay = Layout.of(model, params[name])
+        inst = Instance(name, model, p, lay, offset)
+        inst.params = [(e, offset + j) for j, e in enumerate(lay.param_elements)]
+        offset += len(lay.param_elements)
+        instances[name] = inst
+
+    def source(src, stepped: set[str]) -> tuple[str, str]:
+        """(C expression, C type) of a source."""
+        inst, signal, previous = sim._source(src)
+        if inst is None:
+            return float(signal).hex(), "float64_t"
+        if inst not in instances:
+            raise PlanError(f"source {src!r}: no instance {inst!r} in the schedule")
+        owner = instances[inst]
+        ctype = owner.output_type(signal)
+        if previous:
+            if signal not in owner.layout.state_elements:
+                raise PlanError(f"source {src!r}: {owner.model.name} has no state element "
+                                f"{signal!r} to start the previous sample from")
+            if signal not in owner.prev:
+                owner.prev.append(signal)
+            return f"P_{inst}.{signal}", ctype
+        if inst not in stepped:
+            raise PlanError(f"source {src!r}: {inst} is not stepped before its reader")
+        return f"O_{inst}.{signal}", ctype
+
+    stepped: set[str] = set()
+    for name, _model, wiring in sim.SCHEDULE:
+        inst = instances[name]
+        for sig in inst.layout.input_names:
+            if sig not in wiring:
+                raise PlanError(f"input {name}.{sig} of {inst.model.name} has no source in "
+                                "the schedule")
+            src = wiring[sig]
+            if not isinstance(src, str):
+                inst.inputs.append((sig, _literal(src, inst.real)))
+                continue
+            expr, ctype = source(src, stepped)
+            inst.inputs.append((sig, _convert(expr, ctype, inst.real)))
+        stepped.add(name)
+    columns = []
+    for col in sim.COLUMNS:
+        expr, ctype = source(sim.COLUMN_SOURCES[col], stepped)
+        columns.append((col, _convert(expr, ctype, "float64_t")))
+    return Plan(list(instances.values()), columns, offset)
