@@ -45,19 +45,50 @@ def register(sub) -> None:
     p.set_defaults(run=run)
 
 
-def _plot(trace, folder, title) -> None:
+def _plotter(conn) -> None:
+    """The figures' process: imports matplotlib while the loop runs, then draws the
+    trace it is sent (columns in COLUMNS order, one array) with `plot_trace`."""
     from ..scenarios.plots import plot_trace
-    plot_trace(trace, folder, title)
+    from ..scenarios.simulate import COLUMNS, Trace
+    job = conn.recv()
+    if job is None:
+        return
+    rows, folder, title = job
+    plot_trace(Trace({c: rows[:, i] for i, c in enumerate(COLUMNS)}), Path(folder), title)
+
+
+class _Figures:
+    """`plot_trace` in a second process started before the run, so drawing the figures
+    overlaps writing trace.csv (and importing matplotlib overlaps the run)."""
+
+    def __init__(self) -> None:
+        ctx = multiprocessing.get_context("fork")
+        self._conn, child = ctx.Pipe()
+        self._proc = ctx.Process(target=_plotter, args=(child,), daemon=True)
+        self._proc.start()
+
+    def draw(self, trace, folder: Path, title: str) -> None:
+        import numpy as np
+        from ..scenarios.simulate import COLUMNS
+        self._conn.send((np.column_stack([trace[c] for c in COLUMNS]), str(folder), title))
+
+    def wait(self) -> None:
+        self._proc.join()
+        if self._proc.exitcode != 0:
+            raise OSError(f"the figures could not be drawn (exit {self._proc.exitcode})")
+
+    def cancel(self) -> None:
+        if self._proc.is_alive():
+            try:
+                self._conn.send(None)
+            except OSError:
+                pass
+            self._proc.join(5.0)
+            if self._proc.is_alive():
+                self._proc.terminate()
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..scenarios.metrics import compare_controllers_text, compute_metrics
-    from ..scenarios.simulate import write_trace_csv
-    from ..sil.build import BuildError
-    from ..sil.harness import PlanError
-    from ..sil.loop import run_sil
-    from ..sil.run import RunError
-
     def err(msg: str) -> None:
         print(f"dynogen sil: {msg}", file=sys.stderr)
 
@@ -79,6 +110,22 @@ def run(args: argparse.Namespace) -> int:
         print(f"  {msg}", file=sys.stderr, flush=True)
 
     started = time.perf_counter()
+    figures = None if args.no_plots else _Figures()
+    try:
+        return _run(args, model, cfg, scenario, mode, progress, err, started, figures)
+    finally:
+        if figures is not None:
+            figures.cancel()
+
+
+def _run(args, model, cfg, scenario, mode, progress, err, started, figures) -> int:
+    from ..scenarios.metrics import compare_controllers_text, compute_metrics
+    from ..scenarios.simulate import write_trace_csv
+    from ..sil.build import BuildError
+    from ..sil.harness import PlanError
+    from ..sil.loop import run_sil
+    from ..sil.run import RunError
+
     print(f"sil: {scenario.name} with {model.name} ({args.precision}) ...", file=sys.stderr,
           flush=True)
     try:
@@ -94,21 +141,16 @@ def run(args: argparse.Namespace) -> int:
         return 1
     ts = cfg.controller.sample_time
     with staged_output(args.out) as out:
-        plotter = None
-        if not args.no_plots:       # the figures in a second process while the CSV is written
-            plotter = multiprocessing.get_context("fork").Process(
-                target=_plot, args=(trace, out, f"{scenario.name}, {model.name} (SIL)"))
-            plotter.start()
+        if figures is not None:     # drawn in the second process while the CSV is written
+            figures.draw(trace, out, f"{scenario.name}, {model.name}")
         metrics = compute_metrics(trace, ts, scenario.name)
         metrics.update({"scenario": scenario.name, "controller": model.name})
         if args.precision != "f64":
             metrics["precision"] = args.precision
         write_trace_csv(trace, out / "trace.csv")
         (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
-        if plotter is not None:
-            plotter.join()
-            if plotter.exitcode != 0:
-                raise OSError(f"the figures could not be drawn (exit {plotter.exitcode})")
+        if figures is not None:
+            figures.wait()
         facts["targets_met"] = all(t["met"] for t in metrics["targets"].values() if t["gated"])
         facts["command_wall_s"] = time.perf_counter() - started
         (out / "sil.json").write_text(json.dumps(facts, indent=2) + "\n")

@@ -1,0 +1,105 @@
+"""`dynogen sil`: the whole loop as one C executable, bit for bit the simulate trace (f64)."""
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from dynogen.cli import main
+from dynogen.config import load_config
+from dynogen.controller import ControllerRunner
+from dynogen import registry
+from dynogen.scenarios import simulate as sim
+from dynogen.scenarios.definitions import build_scenario
+from dynogen.sil import harness
+from dynogen.sil.loop import instance_params, run_sil
+
+CFG = load_config()
+
+
+def _bits(a):
+    return np.ascontiguousarray(a, dtype=np.float64).view(np.uint64)
+
+
+@pytest.mark.parametrize("controller", ["snpi-rbf", "pi"])
+def test_dlc_window_bit_for_bit(controller):
+    scenario = build_scenario("dlc", CFG)
+    got, facts = run_sil(scenario, controller, CFG, duration=2.0)
+    ref = sim.simulate(scenario, CFG, lambda side: ControllerRunner(controller, CFG), duration=2.0)
+    assert got.n == ref.n == 4000
+    bad = [c for c in sim.COLUMNS if not np.array_equal(_bits(got[c]), _bits(ref[c]))]
+    assert bad == []
+    assert facts["steps"] == 4000 and facts["simulated_s"] == pytest.approx(2.0)
+    assert facts["realtime_factor"] > 0.0
+
+
+def test_second_build_is_reused():
+    scenario = build_scenario("dlc", CFG)
+    run_sil(scenario, "snpi-rbf", CFG, duration=0.01)
+    _trace, facts = run_sil(scenario, "snpi-rbf", CFG, duration=0.01)
+    assert facts["build_reused"] is True
+
+
+def test_the_harness_follows_the_schedule():
+    ctrl = registry.get("snpi-rbf")
+    plan = harness.plan(ctrl, "f64", instance_params(ctrl, CFG, build_scenario("dlc", CFG)))
+    assert [i.name for i in plan.instances] == [name for name, _m, _w in sim.SCHEDULE]
+    assert [c for c, _e in plan.columns] == list(sim.COLUMNS)
+    text = plan.c_text()
+    order = [text.index(f"    step_{name}();") for name, _m, _w in sim.SCHEDULE]
+    assert order == sorted(order)
+    f32 = harness.plan(ctrl, "f32", instance_params(ctrl, CFG, build_scenario("dlc", CFG)))
+    ctrl_l = next(i for i in f32.instances if i.name == "ctrl_l")
+    assert all(expr.startswith("(float32_t)") for _f, expr in ctrl_l.inputs)
+
+
+def test_command_writes_simulate_outputs_and_timing(tmp_path):
+    out = tmp_path / "run"
+    assert main(["sil", "--scenario", "split-mu", "--controller", "smc", "--duration", "0.5",
+                 "--no-plots", "--out", str(out)]) == 0
+    names = sorted(p.name for p in out.iterdir())
+    assert names == ["metrics.json", "sil.json", "trace.csv"]
+    facts = json.loads((out / "sil.json").read_text())
+    assert facts["steps"] == 1000 and facts["realtime_factor"] > 0.0
+    assert facts["loop_wall_s"] > 0.0
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["scenario"] == "split-mu" and metrics["controller"] == "smc"
+    header = (out / "trace.csv").read_text().splitlines()[0]
+    assert header == ",".join(sim.COLUMNS)
+
+
+def test_f32_controller_runs(tmp_path):
+    scenario = build_scenario("dlc", CFG)
+    trace, facts = run_sil(scenario, "snpi-rbf", CFG, precision="f32", duration=1.0)
+    assert facts["precision"] == "f32"
+    assert all(np.isfinite(trace[c]).all() for c in sim.COLUMNS)
+    ref = sim.simulate(scenario, CFG, lambda side: ControllerRunner("snpi-rbf", CFG), duration=1.0)
+    # the f32 controller drives the same plant: close to, not equal to, the f64 run
+    assert np.max(np.abs(trace["omega_dm_l"] - ref["omega_dm_l"])) < 0.05 * np.max(ref["omega_ref_l"])
+
+
+def test_realtime_counters_are_sane(tmp_path):
+    out = tmp_path / "rt"
+    assert main(["sil", "--scenario", "dlc", "--duration", "0.6", "--realtime", "--no-plots",
+                 "--out", str(out)]) == 0
+    rt = json.loads((out / "sil.json").read_text())["realtime"]
+    assert rt["period_ns"] == 500000
+    assert 0 < rt["step_ns_p99"] <= rt["step_ns_max"]
+    assert 0 <= rt["overruns"] <= 1200
+    assert rt["jitter_ns"] >= 0 and math.isfinite(rt["step_ns_mean"])
+
+
+@pytest.mark.parametrize("argv", [
+    ["sil", "--scenario", "dlc", "--controller", "nope", "--out", "x"],
+    ["sil", "--scenario", "nope", "--out", "x"],
+    ["sil", "--scenario", "dlc", "--duration", "-1", "--out", "x"],
+])
+def test_bad_arguments_exit_2(argv, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exc:
+        code = main(argv)
+        raise SystemExit(code)
+    assert exc.value.code == 2
+    assert not (tmp_path / "x").exists()
