@@ -53,16 +53,22 @@ def main() -> None:
         sil_rate = best["realtime_factor"]
         print(f"{name:<12} {best['simulated_s']:6.1f} {sil_rate:14.0f} {best['ns_per_step']:10.0f} "
               f"{best['simulated_s'] / call_best:14.0f} {sim_rate:14.2f} {sil_rate / sim_rate:13.0f}")
-    _trace, facts = run_sil(build_scenario("dlc", cfg), ctrl, cfg, mode="profile")
-    per = facts["ns_per_step_of"]
+    per = None
+    for _ in range(args.repeat):            # per instance the best of the runs
+        _trace, facts = run_sil(build_scenario("dlc", cfg), ctrl, cfg, mode="profile")
+        got = facts["ns_per_step_of"]
+        per = got if per is None else {k: min(v, got[k]) for k, v in per.items()}
     total = sum(per.values())
-    print(f"\nns per step of each instance (dlc, profile mode; sum {total:.0f} ns, "
-          f"whole loop {facts['ns_per_step']:.0f} ns per sample):")
+    print(f"\nns per step of each instance (dlc, profile mode, best of {args.repeat}; sum {total:.0f} ns, "
+          f"last run's whole loop {facts['ns_per_step']:.0f} ns per sample):")
     for inst, ns in per.items():
         print(f"  {inst:<8} {ns:8.0f} ns  {100.0 * ns / total:5.1f} %")
     _trace, plain = run_sil(build_scenario("dlc", cfg), ctrl, cfg)
-    print(f"  trace rows written to the file: {1e9 * plain['io_wall_s'] / plain['steps']:.0f} ns "
-          f"per sample of the loop's {plain['ns_per_step']:.0f}")
+    print(f"  plain run: loop {plain['ns_per_step']:.0f} ns per sample of wall time, "
+          f"{1e9 * plain['loop_cpu_s'] / plain['steps']:.0f} ns of the loop's CPU time "
+          f"(realtime_factor {plain['realtime_factor']:.0f}, on CPU time "
+          f"{plain['realtime_factor_cpu']:.0f}); writing the trace file after the loop "
+          f"{1e9 * plain['io_wall_s'] / plain['steps']:.0f} ns per sample")
 
 
 if __name__ == "__main__":

@@ -157,7 +157,8 @@ def _run(args, model, cfg, scenario, mode, progress, err, started, figures) -> i
     print(compare_controllers_text(scenario.name, {model.name: metrics}))
     print(f"sil: {facts['steps']} samples, {facts['simulated_s']:g} s simulated in "
           f"{facts['loop_wall_s']:.4f} s of loop: realtime_factor {facts['realtime_factor']:.0f}"
-          f" ({facts['ns_per_step']:.0f} ns per sample)")
+          f" ({facts['ns_per_step']:.0f} ns per sample; on the loop's CPU time "
+          f"{facts['realtime_factor_cpu']:.0f})")
     if mode == "realtime":
         rt = facts["realtime"]
         print(f"sil: realtime: step max {rt['step_ns_max']} ns, p99 {rt['step_ns_p99']} ns, "
