@@ -103,3 +103,18 @@ def test_bad_arguments_exit_2(argv, tmp_path, monkeypatch):
         raise SystemExit(code)
     assert exc.value.code == 2
     assert not (tmp_path / "x").exists()
+
+
+def test_figure_envelope_keeps_every_extreme():
+    from dynogen.commands.sil import envelope
+    rng = np.random.default_rng(1)
+    rows = rng.normal(size=(20000, 6))
+    rows[123, 4] = np.nan
+    env = envelope(rows, bins=500)
+    assert env.shape[0] < rows.shape[0] and np.isnan(env[:, 4]).any()
+    assert (env[0] == rows[0]).all() and (env[-1] == rows[-1]).all()
+    for j in range(rows.shape[1]):
+        assert np.nanmax(env[:, j]) == np.nanmax(rows[:, j])
+        assert np.nanmin(env[:, j]) == np.nanmin(rows[:, j])
+    short = rows[:1000]
+    assert envelope(short, bins=500) is short

@@ -8,6 +8,8 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 from .. import registry
 from ..config import load_config
 from ..scenarios.definitions import SCENARIOS, build_scenario
@@ -47,14 +49,43 @@ def register(sub) -> None:
 
 def _plotter(conn) -> None:
     """The figures' process: imports matplotlib while the loop runs, then draws the
-    trace it is sent (columns in COLUMNS order, one array) with `plot_trace`."""
+    trace it is sent (columns in COLUMNS order, one array) with `plot_trace`, from the
+    rows of its `envelope`."""
     from ..scenarios.plots import plot_trace
     from ..scenarios.simulate import COLUMNS, Trace
     job = conn.recv()
     if job is None:
         return
     rows, folder, title = job
-    plot_trace(Trace({c: rows[:, i] for i, c in enumerate(COLUMNS)}), Path(folder), title)
+    rows = envelope(rows)
+    plot_trace(Trace({c: np.ascontiguousarray(rows[:, i]) for i, c in enumerate(COLUMNS)}),
+               Path(folder), title)
+
+
+#: bins of the figures' envelope: about two per pixel column of a 9-inch figure at 110 dpi
+FIGURE_BINS = 2000
+
+
+def envelope(rows, bins: int = FIGURE_BINS):
+    """The rows a figure of the trace can show: in each of `bins` equal runs of samples the
+    first row and, per column, the rows of its minimum and maximum, plus the last row, in
+    order. Lines drawn through them cover the same pixels as through every sample (the
+    figures of `simulate` drawn from a tenth to a half of the rows, far faster)."""
+    n = rows.shape[0]
+    width = n // bins
+    if width < 4:
+        return rows
+    m = rows[:bins * width].reshape(bins, width, rows.shape[1])
+    starts = (np.arange(bins) * width)[:, None]
+    keep = np.zeros(n, dtype=bool)
+    with np.errstate(invalid="ignore"):
+        keep[(np.nanargmin(np.where(np.isnan(m), np.inf, m), axis=1) + starts).ravel()] = True
+        keep[(np.nanargmax(np.where(np.isnan(m), -np.inf, m), axis=1) + starts).ravel()] = True
+    keep[starts.ravel()] = True
+    keep[bins * width:] = True
+    keep[n - 1] = True
+    keep |= np.isnan(rows).any(axis=1)          # gaps stay gaps
+    return rows[keep]
 
 
 class _Figures:
@@ -68,7 +99,6 @@ class _Figures:
         self._proc.start()
 
     def draw(self, trace, folder: Path, title: str) -> None:
-        import numpy as np
         from ..scenarios.simulate import COLUMNS
         self._conn.send((np.column_stack([trace[c] for c in COLUMNS]), str(folder), title))
 
