@@ -118,3 +118,13 @@ def test_figure_envelope_keeps_every_extreme():
         assert np.nanmin(env[:, j]) == np.nanmin(rows[:, j])
     short = rows[:1000]
     assert envelope(short, bins=500) is short
+
+
+def test_build_failure_exits_1(tmp_path, monkeypatch, capsys):
+    import dynogen.sil.build as sil_build
+    monkeypatch.setattr(sil_build, "OPT", "-fno-such-option-for-the-test")
+    out = tmp_path / "fail"
+    assert main(["sil", "--scenario", "dlc", "--duration", "1", "--no-plots",
+                 "--out", str(out)]) == 1
+    assert "build failed" in capsys.readouterr().err
+    assert not out.exists()
