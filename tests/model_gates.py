@@ -8,10 +8,10 @@
   real output and state element after every step, in the generated flat-view order;
 - `same_bits`: the two runs equal bit for bit (NaN and +-0 included).
 
-EXTRA_FLAGS: -fno-math-errno, with which gcc and clang emit sqrt (`ops.sqrt`, correctly
-rounded by IEEE 754) as the instruction at every optimisation level, so no libm symbol
-is referenced (see c_src/dynogen_math.h). codegen.compilers.BASE_FLAGS does not carry it
-yet; these helpers add it.
+-fno-math-errno, with which gcc and clang emit sqrt (`ops.sqrt`, correctly rounded by
+IEEE 754) as the instruction at every optimisation level, so no libm symbol is
+referenced (see c_src/dynogen_math.h), is in codegen.compilers.BASE_FLAGS; EXTRA_FLAGS
+adds it only where those flags lack it.
 """
 from __future__ import annotations
 
@@ -25,7 +25,7 @@ from dynogen.model import params_in
 from dynogen.ops import float_ops
 from dynogen.signals import element_names, flatten
 
-EXTRA_FLAGS = ("-fno-math-errno",)
+EXTRA_FLAGS = () if "-fno-math-errno" in C.BASE_FLAGS else ("-fno-math-errno",)
 DTYPE = {"f64": np.float64, "f32": np.float32}
 UINT = {"f64": np.uint64, "f32": np.uint32}
 

@@ -79,9 +79,14 @@ def test_strict_compilers_and_no_libm_symbol(c_dir, tmp_path, target):
 
 
 def test_without_no_math_errno_the_symbol_gate_sees_sqrt(c_dir, tmp_path):
-    """Why -fno-math-errno: without it gcc calls the library's sqrt for a negative
-    argument (to set errno), and the gate reports that libm symbol."""
-    problems = G.gate_objects(probe.MODEL, c_dir, "gcc", tmp_path, extra=())
+    """Why -fno-math-errno (in compilers.BASE_FLAGS): without it gcc calls the library's
+    sqrt for a negative argument (to set errno), and the symbol gate reports it."""
+    import subprocess
+    flags = [f for f in C.BASE_FLAGS if f != "-fno-math-errno"]
+    obj = tmp_path / "probe.o"
+    subprocess.run(["gcc", *flags, "-O2", *C.include_flags(c_dir), "-c",
+                    str(c_dir / "elementary_probe_f64.c"), "-o", str(obj)], check=True)
+    problems = C.check_symbols(C.TARGETS["gcc"], [obj])
     assert problems and all("sqrt" in p for p in problems)
 
 

@@ -38,9 +38,8 @@ class FloatOps:
 
     precision = "f64"
 
-    @staticmethod
-    def const(x: float) -> float:
-        return float(x)
+    #: a number of this system: float(x) (the builtin itself, called millions of times)
+    const = staticmethod(float)
 
     @staticmethod
     def where(cond, a, b):
@@ -116,9 +115,8 @@ class Float32Ops(FloatOps):
 
     precision = "f32"
 
-    @staticmethod
-    def const(x: float):
-        return np.float32(x)
+    #: a number of this system: numpy.float32(x)
+    const = staticmethod(np.float32)
 
     def pow2i(self, k):
         return np.float32(math.ldexp(1.0, int(k)))

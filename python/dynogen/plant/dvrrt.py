@@ -184,8 +184,8 @@ def params_from_config(cfg) -> dict:
 def _driver(ds: DriverState, vs: VehicleState, sample, p: dict, ops, sincos_psi=None):
     """The driver's command for sample `sample` at t = sample ts."""
     pv = ParamView.of(p)
-    v_ref, dv_ref = tables.speed_at(sample * pv.ts, SpeedTable.from_params(p), ops)
-    ds, pedal, delta = driver.driver_step(ds, vs, v_ref, dv_ref, PathTable.from_params(p),
+    v_ref, dv_ref = tables.speed_at(sample * pv.ts, SpeedTable.of(p), ops)
+    ds, pedal, delta = driver.driver_step(ds, vs, v_ref, dv_ref, PathTable.of(p),
                                           pv, pv.ts, ops, sincos_psi)
     return ds, pedal, delta, v_ref
 
@@ -226,13 +226,13 @@ def step(state: dict, inputs: dict, p: dict, ops) -> tuple[dict, dict]:
     t_dm_l = ops.fmin(ops.fmax(inputs["t_dm_l"], -t_max), t_max)
     t_dm_r = ops.fmin(ops.fmax(inputs["t_dm_r"], -t_max), t_max)
     vs = VehicleState(*(s[name] for name in VehicleState._fields))
-    adhesion = AdhesionTable.from_params(p)
+    adhesion = AdhesionTable.of(p)
     positions = vehicle.wheel_positions(vs, pv, ops, (s["sin_psi"], s["cos_psi"]))
     mu = tuple(tables.mu_at(xw, side, adhesion, ops)                       # adhesion map
                for (xw, _), side in zip(positions, WHEEL_SIDE))
     vs1, vo = vehicle.step(vs, s["delta"], t_dm_l, t_dm_r, mu, pv, pv.ts, ops)
     t_theory = theoretical_load.distributed_load(vs1, vo, s["delta"], pv, ops, vo.sincos_delta)
-    y_ref, _ = PathTable.from_params(p).lookup(vs1.x, ops, slope=False)
+    y_ref, _ = PathTable.of(p).lookup(vs1.x, ops, slope=False)
     ds, pedal, delta, v_ref = _driver(DriverState(s["integral"], s["error_prev"]), vs1,
                                       s["sample"] + c(1.0), p, ops, vo.sincos_psi)  # sample k + 1
     new = ops.where_tree(run, dict(
@@ -253,10 +253,13 @@ def step(state: dict, inputs: dict, p: dict, ops) -> tuple[dict, dict]:
         "slip_rl": vo.slip_ratio[2], "slip_rr": vo.slip_ratio[3],
         "x": new["x"], "y": new["y"], "psi": new["psi"], "vy": new["vy"], "y_ref": y_ref,
     }
-    for i, w in enumerate(WHEELS):
-        out.update({f"fz_{w}": vo.fz[i], f"fx_{w}": vo.fx[i], f"fy_{w}": vo.fy[i],
-                    f"alpha_{w}": vo.slip_angle[i], f"mu_{w}": mu[i]})
+    for i, (k_fz, k_fx, k_fy, k_alpha, k_mu) in enumerate(_WHEEL_KEYS):
+        out[k_fz], out[k_fx], out[k_fy] = vo.fz[i], vo.fx[i], vo.fy[i]
+        out[k_alpha], out[k_mu] = vo.slip_angle[i], mu[i]
     return new, out
+
+
+_WHEEL_KEYS = tuple(tuple(f"{q}_{w}" for q in ("fz", "fx", "fy", "alpha", "mu")) for w in WHEELS)
 
 
 MODEL = Model(

@@ -30,6 +30,8 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
+import numpy as np
+
 from .. import elementary
 from ..ops import FLOAT64
 from ..signals import Signal
@@ -42,6 +44,30 @@ SIDES = ("l", "r")
 
 class CapacityError(ValueError):
     """A scenario's table does not fit the fixed capacity of the model's parameters."""
+
+
+def _numbers(values) -> bool:
+    """Plain numbers (the float references), not symbols (the trace)."""
+    return all(isinstance(v, (float, np.floating)) for v in values)
+
+
+class _Cache:
+    """The table of a parameter dict, made once per dict (a parameter dict is never
+    changed in place once stepped with, see params.ParamView). On numbers the padding is
+    left out: no lookup ever selects it (module docstring), so the float references skip
+    it and give the same bits; the trace keeps every entry (the C's fixed capacity)."""
+
+    def __init__(self, make) -> None:
+        self.make = make
+        self.hits: dict = {}
+
+    def __call__(self, p: dict):
+        hit = self.hits.get(id(p))
+        if hit is None or hit[0] is not p:
+            if len(self.hits) > 64:
+                self.hits.clear()
+            hit = self.hits[id(p)] = (p, self.make(p))
+        return hit[1]
 
 
 # --------------------------------------------------------------------------------------
@@ -65,6 +91,15 @@ class PathTable(NamedTuple):
     @classmethod
     def from_params(cls, p: dict) -> "PathTable":
         return cls(p["path_x0"], p["path_x1"], p["path_y0"], p["path_y1"], p["path_y_initial"])
+
+    @classmethod
+    def of(cls, p: dict) -> "PathTable":
+        """The table of a model's parameters (see _Cache)."""
+        return _PATHS(p)
+
+    def without_padding(self) -> "PathTable":
+        n = max(1, sum(1 for v in self.x0 if v != math.inf)) if _numbers(self.x0) else len(self.x0)
+        return PathTable(self.x0[:n], self.x1[:n], self.y0[:n], self.y1[:n], self.y_initial)
 
     def converted(self, ops) -> "PathTable":
         c = ops.const
@@ -125,6 +160,15 @@ class SpeedTable(NamedTuple):
         return cls(p["speed_t"], p["speed_v"], p["speed_slope"], p["speed_t_end"],
                    p["speed_v_end"], p["speed_phase"], p["speed_periodic"])
 
+    @classmethod
+    def of(cls, p: dict) -> "SpeedTable":
+        """The table of a model's parameters (see _Cache)."""
+        return _SPEEDS(p)
+
+    def without_padding(self) -> "SpeedTable":
+        n = max(1, sum(1 for v in self.t if v != math.inf)) if _numbers(self.t) else len(self.t)
+        return self._replace(t=self.t[:n], v=self.v[:n], slope=self.slope[:n])
+
 
 def speed_table(times, speeds, phase: float = 0.0, periodic: bool = False,
                 capacity: int = SPEED_POINTS) -> SpeedTable:
@@ -183,6 +227,20 @@ class AdhesionTable(NamedTuple):
         return cls(p["mu_nominal"], {s: p[f"mu_{s}_x0"] for s in SIDES},
                    {s: p[f"mu_{s}_x1"] for s in SIDES}, {s: p[f"mu_{s}_value"] for s in SIDES})
 
+    @classmethod
+    def of(cls, p: dict) -> "AdhesionTable":
+        """The table of a model's parameters (see _Cache)."""
+        return _ADHESIONS(p)
+
+    def without_padding(self) -> "AdhesionTable":
+        keep = {}
+        for s in SIDES:
+            x0, x1 = self.x0[s], self.x1[s]
+            keep[s] = [i for i in range(len(x0)) if x0[i] != x1[i]] if _numbers(x0 + x1) \
+                else list(range(len(x0)))
+        return AdhesionTable(self.nominal, *({s: tuple(col[s][i] for i in keep[s]) for s in SIDES}
+                                             for col in (self.x0, self.x1, self.mu)))
+
 
 def adhesion_table(mu_nominal: float, strips, capacity: int = ADHESION_STRIPS) -> AdhesionTable:
     """The table of strips ((x0, x1, side, mu), ...), per side in their order."""
@@ -205,6 +263,11 @@ def mu_at(x, side: str, tb: AdhesionTable, ops):
         inside = ops.logic_and(x0[i] <= x, x < x1[i])
         mu = ops.where(inside, value[i], mu)
     return mu
+
+
+_PATHS = _Cache(lambda p: PathTable.from_params(p).without_padding())
+_SPEEDS = _Cache(lambda p: SpeedTable.from_params(p).without_padding())
+_ADHESIONS = _Cache(lambda p: AdhesionTable.from_params(p).without_padding())
 
 
 # --------------------------------------------------------------------------------------
