@@ -62,8 +62,8 @@ def _plotter(conn) -> None:
                Path(folder), title)
 
 
-#: bins of the figures' envelope: about two per pixel column of a 9-inch figure at 110 dpi
-FIGURE_BINS = 2000
+#: bins of the figures' envelope: more than one per pixel column of the plots (9-inch figures at 110 dpi)
+FIGURE_BINS = 1000
 
 
 def envelope(rows, bins: int = FIGURE_BINS):
@@ -170,17 +170,22 @@ def _run(args, model, cfg, scenario, mode, progress, err, started, figures) -> i
         err(f"the executable failed: {exc}")
         return 1
     ts = cfg.controller.sample_time
+    phases = {"to_trace_s": time.perf_counter() - started}
     with staged_output(args.out) as out:
         if figures is not None:     # drawn in the second process while the CSV is written
             figures.draw(trace, out, f"{scenario.name}, {model.name}")
+        phases["figures_sent_s"] = time.perf_counter() - started
         metrics = compute_metrics(trace, ts, scenario.name)
         metrics.update({"scenario": scenario.name, "controller": model.name})
         if args.precision != "f64":
             metrics["precision"] = args.precision
         write_trace_csv(trace, out / "trace.csv")
         (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+        phases["csv_written_s"] = time.perf_counter() - started
         if figures is not None:
             figures.wait()
+            phases["figures_drawn_s"] = time.perf_counter() - started
+        facts["command_phases_s"] = phases
         facts["targets_met"] = all(t["met"] for t in metrics["targets"].values() if t["gated"])
         facts["command_wall_s"] = time.perf_counter() - started
         (out / "sil.json").write_text(json.dumps(facts, indent=2) + "\n")
