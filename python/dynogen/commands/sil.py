@@ -49,15 +49,13 @@ def register(sub) -> None:
 
 def _plotter(conn) -> None:
     """The figures' process: imports matplotlib while the loop runs, then draws the
-    trace it is sent (columns in COLUMNS order, one array) with `plot_trace`, from the
-    rows of its `envelope`."""
+    rows it is sent (the trace's `envelope`, columns in COLUMNS order) with `plot_trace`."""
     from ..scenarios.plots import plot_trace
     from ..scenarios.simulate import COLUMNS, Trace
     job = conn.recv()
     if job is None:
         return
     rows, folder, title = job
-    rows = envelope(rows)
     plot_trace(Trace({c: np.ascontiguousarray(rows[:, i]) for i, c in enumerate(COLUMNS)}),
                Path(folder), title)
 
@@ -100,7 +98,8 @@ class _Figures:
 
     def draw(self, trace, folder: Path, title: str) -> None:
         from ..scenarios.simulate import COLUMNS
-        self._conn.send((np.column_stack([trace[c] for c in COLUMNS]), str(folder), title))
+        rows = envelope(np.column_stack([trace[c] for c in COLUMNS]))
+        self._conn.send((rows, str(folder), title))
 
     def wait(self) -> None:
         self._proc.join()
