@@ -128,3 +128,14 @@ def test_build_failure_exits_1(tmp_path, monkeypatch, capsys):
                  "--out", str(out)]) == 1
     assert "build failed" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_full_dlc_bit_for_bit():
+    """The whole DLC (60 000 samples): the C loop the scenario tests use (conftest.py)
+    equals the Python reference run in every column of every row."""
+    scenario = build_scenario("dlc", CFG)
+    got, _ = run_sil(scenario, "snpi-rbf", CFG)
+    ref = sim.simulate(scenario, CFG, lambda side: ControllerRunner("snpi-rbf", CFG))
+    assert got.n == ref.n == int(round(scenario.duration / CFG.controller.sample_time))
+    bad = [c for c in sim.COLUMNS if not np.array_equal(_bits(got[c]), _bits(ref[c]))]
+    assert bad == []
