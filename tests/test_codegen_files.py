@@ -97,9 +97,10 @@ def test_models_hash_their_own_sources():
     assert "dynogen/controller/snpi_rbf.py" in sources["snpi-rbf"]
     assert "dynogen/controller/baselines.py" in sources["pi"]
     assert "dynogen/controller/baselines.py" not in sources["snpi-rbf"]
-    for name in sources:
-        assert "dynogen/controller/input_guard.py" in sources[name]
-        assert "dynogen/ops.py" in sources[name]
+    for model in MODELS:
+        assert "dynogen/ops.py" in sources[model.name]
+        if model.role == "speed-controller":       # they share the input guard
+            assert "dynogen/controller/input_guard.py" in sources[model.name]
     assert generate.model_source_sha256(registry.get("pi")) != generate.model_source_sha256(SNPI)
 
 
@@ -128,9 +129,13 @@ def _flat(text: str) -> str:
     return re.sub(r"\s+", " ", re.sub(r"/\*.*?\*/", "", text, flags=re.S))
 
 
-@pytest.mark.parametrize("model", MODELS, ids=lambda m: m.name)
-@pytest.mark.parametrize("precision,real", [("f64", "float64_t"), ("f32", "float32_t")])
-def test_header_declares_the_exact_api(fresh, model, precision, real):
+REAL = {"f64": "float64_t", "f32": "float32_t"}
+
+
+@pytest.mark.parametrize("model,precision", [(m, p) for m in MODELS for p in m.precisions],
+                         ids=lambda v: getattr(v, "name", v))
+def test_header_declares_the_exact_api(fresh, model, precision):
+    real = REAL[precision]
     h = fresh.files[f"{model.c_prefix}_{precision}.h"]
     flat = _flat(h)
     s, x = "_" + precision, model.c_prefix
