@@ -103,8 +103,13 @@ class Controller:
     domega_limit: float = spec("rad/s^2", 0.0, lo_open=True)
     fx_max_limit: float = spec("N", 0.0, lo_open=True)
     load_ff_gain: float = spec("1", 0.0, 1.5)
-    load_ff_time_constant: float = spec("s", 0.0, 0.1)
     load_model_limit: float = spec("N*m", 0.0, lo_open=True)
+    bench_observer_torque_noise: float = spec("N*m", 0.0, 1000.0, lo_open=True)
+    bench_observer_resync: float = spec("1", 1.0, 1e6)
+    estimate_share: float = spec("1", 0.0, 1.0)
+    yield_admittance: float = spec("rad/(N*m*s)", 0.0, 1.0)
+    yield_share: float = spec("1", 0.0, 0.05)
+    yield_speed_floor: float = spec("rad/s", 0.0, 1000.0, lo_open=True)
 
 
 @dataclass(frozen=True)

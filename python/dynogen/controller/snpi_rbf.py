@@ -181,16 +181,21 @@ def step(state: dict, inputs: dict, p: dict, ops, signals=INPUTS,
 
     For variants (`snpi_rbf_ff`): `signals` are the inputs to validate (INPUTS and
     more); `feedforward(u_in, state, p, ops)`, given the validated inputs and
-    state(k-1), returns (torque, state entries): the torque (N*m, same sign as
-    torque_cmd) is added to the PI output of (24) before the clamp to the band of (32)
-    and before the conditional-integration decision; the entries (the variant's own
-    state, declared by it) are stored, or held, with the rest of the state. Without it
-    (None) the operation sequence is the paper's controller alone."""
+    state(k-1), returns (speed, torque, state entries): the speed (rad/s) is the y(k)
+    that (23)-(29) work on in place of omega_meas (the error e and the RBF's target);
+    the torque (N*m, same sign as torque_cmd) is added to the PI output of (24) before
+    the clamp to the band of (32) and before the conditional-integration decision; the
+    entries (the variant's own state, declared by it) are stored, or held, with the
+    rest of the state. Without it (None) the operation sequence is the paper's
+    controller alone."""
     s = state
     valid, enabled, u_in = guard_inputs(inputs, p, ops, signals)
     run = ops.logic_and(valid, enabled)
 
     y = u_in["omega_meas"]
+    u_ff, ff_state = None, {}
+    if feedforward is not None:             # structural: decided at trace time, not on values
+        y, u_ff, ff_state = feedforward(u_in, s, p, ops)
     e = u_in["omega_ref"] - y                                            # e(k)
     # RBF identification of the bench (25)-(29): input X = [u(k-1), y(k-1), y(k-2)] and
     # target y(k), normalised; X is kept normalised in the state
@@ -209,9 +214,7 @@ def step(state: dict, inputs: dict, p: dict, ops, signals=INPUTS,
     lo, hi, inertia_torque, adhesion_torque, lo_adh, hi_adh = torque_band(
         u_in["domega_ref"], u_in["fx_max"], p, ops)
     u_try = kp * e + ki * xi_next
-    u_ff, ff_state = None, {}
-    if feedforward is not None:             # structural: decided at trace time, not on values
-        u_ff, ff_state = feedforward(u_in, s, p, ops)
+    if u_ff is not None:
         u_try = u_try + u_ff
     xi = ops.where(windup(u_try, e, lo, hi, ops), s["xi"], xi_next)
     u_pi = kp * e + ki * xi
