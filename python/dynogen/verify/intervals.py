@@ -111,14 +111,23 @@ def binary(op: str, a: Iv, b: Iv, dt, square: bool = False) -> Iv:
         if op == "*":
             ends = [a.lo * b.lo, a.lo * b.hi, a.hi * b.lo, a.hi * b.hi]
             nan = nan or (a.contains_zero() and b.has_inf()) or (b.contains_zero() and a.has_inf())
-            return _hull(ends, nan, dt)
+            return _hull(_zero_limits(ends, dt), nan, dt)
         if op == "/":
             nan = nan or (a.contains_zero() and b.contains_zero()) or (a.has_inf() and b.has_inf())
             if b.contains_zero() and _key(b.lo) < _key(dt(0.0)) and _key(b.hi) >= _key(dt(0.0)):
                 return Iv(dt(-np.inf), dt(np.inf), nan)       # zeros of both signs (or -0 and +x)
             ends = [a.lo / b.lo, a.lo / b.hi, a.hi / b.lo, a.hi / b.hi]
-            return _hull(ends, nan, dt)
+            return _hull(_zero_limits(ends, dt), nan, dt)
     raise ValueError(op)
+
+
+def _zero_limits(ends: list, dt) -> list:
+    """Endpoint products and quotients with a NaN among them (0 * inf, inf / inf): the
+    values next to that corner are finite * 0 or finite / inf, signed zeros, which no
+    other corner need give (x * 0.0 for any finite x is a zero): add both."""
+    if any(np.isnan(v) for v in ends):
+        ends = ends + [dt(-0.0), dt(0.0)]
+    return ends
 
 
 def negate(a: Iv, dt) -> Iv:
