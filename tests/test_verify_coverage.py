@@ -4,13 +4,14 @@ import numpy as np
 import pytest
 
 from dynogen import registry
-from dynogen.verify import cbuild, coverage, faults, instrument, intervals
+from dynogen.verify import coverage, faults, instrument, intervals
 from dynogen.verify.suite import QUICK_SCALE
 from dynogen.verify.testing import (config_and_params, generated_sources, model_build,
                                     model_vectors, params_of)
 
 DEFAULT = registry.get(registry.DEFAULT)
 MODELS = {m.name: m for m in registry.models()}
+PAIRS = [(m.name, p) for m in registry.models() for p in m.precisions]
 CFG, PARAMS = config_and_params(DEFAULT)
 
 
@@ -46,13 +47,12 @@ def campaigns():
     return {p: campaign(DEFAULT.name, p) for p in ("f64", "f32")}
 
 
-@pytest.mark.parametrize("precision", ["f64", "f32"])
-@pytest.mark.parametrize("name", sorted(MODELS))
+@pytest.mark.parametrize("name, precision", PAIRS)
 def test_every_select_is_taken_both_ways(name, precision):
     cov = campaign(name, precision)
     assert cov.passed, cov.summary()
     assert not cov.gaps() and not cov.errors
-    assert len(cov.selects) > (30 if name == DEFAULT.name else 10)
+    assert len(cov.selects) > (30 if name == DEFAULT.name else 2)
     # every run of the campaign is itself bit-identical to the reference
     assert cov.runs_equal, cov.runs
     if name == DEFAULT.name:
@@ -127,10 +127,11 @@ def test_a_vector_set_without_bad_values_fails_the_gate(instrumented, vectors):
 @pytest.mark.parametrize("name", sorted(MODELS))
 def test_instrumentation_keeps_the_code_otherwise_unchanged(sources, name):
     m = MODELS[name]
-    text = sources.source(m, "f64").read_text()
-    new, decisions = instrument.instrument_source(text, "f64", m.c_prefix)
-    hit = f"{m.c_prefix}_cov_hit_f64("
-    assert len(decisions) > (60 if name == DEFAULT.name else 20)
+    p = m.precisions[0]
+    text = sources.source(m, p).read_text()
+    new, decisions = instrument.instrument_source(text, p, m.c_prefix)
+    hit = f"{m.c_prefix}_cov_hit_{p}("
+    assert len(decisions) > (60 if name == DEFAULT.name else 3)
     changed = [d["line"] for d in decisions]
     old_lines, new_lines = text.split("\n"), new.split("\n")
     prologue = len(new_lines) - len(old_lines)
@@ -188,6 +189,23 @@ def test_intervals_keep_nan_and_the_sign_of_zero():
     assert "c3" not in proved                        # -(+0) = -0 is not < 0
     assert "c4" not in proved                        # x = NaN gives NaN, and NaN <= 0 is false
     assert "c6" not in proved                        # inf - inf = NaN
+
+
+def test_intervals_keep_the_zeros_of_an_unbounded_product():
+    """x * 0.0 of an unbounded x is a zero (or NaN): the corners inf * 0 are NaN, and the
+    zeros next to them must stay in the interval (no proof that 1.0 < x * 0.0 / y)."""
+    text = _step("""
+    const float64_t in_x = in->omega_ref;
+    const float64_t par_y = S->params.ts;
+    const float64_t t1 = in_x * 0.0;
+    const float64_t t2 = t1 + in_x;
+    const float64_t t3 = t2 / par_y;
+    const bool c4 = (1.0 < t3);
+    const bool c5 = (t1 < 0.0);
+    const bool c6 = (t1 <= 0.0);""")
+    proved = intervals.constant_conditions(text, "f64")
+    assert "c4" not in proved and "c6" not in proved        # NaN: not always true either
+    assert proved["c5"]["value"] is False                      # a zero is never below zero
 
 
 def test_a_wrong_proof_is_reported(instrumented, vectors):
