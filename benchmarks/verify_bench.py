@@ -5,8 +5,8 @@ the same traced Function in a C loop, and the Python reference, in one run.
                                       [--toolchain "gcc -O2"] [--no-casadi]
 
 The generated C runs `<prefix>_harness_bench_<p>` of the verification build
-(dynogen.verify.cbuild, -std=c99 -ffp-contract=off -fno-fast-math): N steps in one C
-call over the operating rows of the model's vector set (the steps whose inputs are all
+(dynogen.verify.cbuild, -std=c99 -ffp-contract=off -fno-fast-math -fno-math-errno): N
+steps in one C call over the operating rows of the model's vector set (the steps whose inputs are all
 valid, and enabled for a speed controller: no bad values), nothing recorded, so the
 figure is the step itself plus filling the inputs from an array. CasADi's C
 (casadi.CodeGenerator, casadi_real = the precision's type) runs the same rows in the
@@ -132,7 +132,7 @@ def main() -> int:
     toolchain = cbuild.Toolchain(cc, opt)
     models = registry.select(args.model)
     print(f"ns per step, best of {args.repeat}, operating rows of each model's vector set; C built "
-          f"with {args.toolchain} -std=c99 -ffp-contract=off -fno-fast-math")
+          f"with {args.toolchain} {' '.join(cbuild.FP_FLAGS)}")
     print(f"{'model':<14} {'prec':<5} {'rows':>6} {'C':>8} {'CasADi C':>9} {'Python':>10} "
           f"{'Python/C':>9}   aim: C <= {AIM_NS:g} ns, Python/C >= {AIM_RATIO:g}x")
     ok = True

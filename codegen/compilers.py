@@ -2,8 +2,8 @@
 
 Used by the tests (tests/test_codegen_*.py), the benchmark and the verification and
 firmware work, so every build of the generated C uses the same flags:
-- `BASE_FLAGS`: C99, no floating-point contraction, no fast-math, the full warning
-  set with -Werror;
+- `BASE_FLAGS`: C99, no floating-point contraction, no fast-math, no math errno, the
+  full warning set with -Werror;
 - `TARGETS`: host gcc and clang, arm-none-eabi-gcc for Cortex-M4F (f32) and Cortex-M7
   (f64) with hard-float ABI;
 - `check_symbols`: no heap, stdio, exit or libm symbol referenced by the objects;
@@ -32,7 +32,9 @@ GENERATED = C_SRC / "generated"
 MISRA_DIR = Path(__file__).resolve().parent / "misra"
 
 STD_FLAGS = ("-std=c99",)
-FP_FLAGS = ("-ffp-contract=off", "-fno-fast-math")
+#: no contraction, no fast-math (DESIGN.md); no errno from math functions, so the
+#: correctly rounded sqrt is the instruction, not a libm call (c_src/dynogen_math.h)
+FP_FLAGS = ("-ffp-contract=off", "-fno-fast-math", "-fno-math-errno")
 WARNING_FLAGS = ("-Wall", "-Wextra", "-Wpedantic", "-Wconversion", "-Wdouble-promotion",
                  "-Wshadow", "-Wcast-qual", "-Wstrict-prototypes", "-Wmissing-prototypes",
                  "-Werror")

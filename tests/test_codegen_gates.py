@@ -128,7 +128,7 @@ def test_deviations_file_is_well_formed():
 
 
 def test_flags_are_the_documented_ones():
-    assert C.BASE_FLAGS[:3] == ("-std=c99", "-ffp-contract=off", "-fno-fast-math")
+    assert C.BASE_FLAGS[:4] == ("-std=c99", "-ffp-contract=off", "-fno-fast-math", "-fno-math-errno")
     for flag in ("-Wall", "-Wextra", "-Wpedantic", "-Wconversion", "-Wdouble-promotion", "-Wshadow",
                  "-Wcast-qual", "-Wstrict-prototypes", "-Wmissing-prototypes", "-Werror"):
         assert flag in C.WARNING_FLAGS

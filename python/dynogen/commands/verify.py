@@ -10,8 +10,9 @@ HELP = "prove the generated C equal to the Python reference, bit for bit"
 DESCRIPTION = """\
 Generate a registered model's C from its reference model (default: {default};
 --model all: every model; `dynogen models` lists them) or take it from
---c-dir, build it with cffi (-std=c99 -ffp-contract=off -fno-fast-math; gcc and clang
-at -O0, -O2, -O3), and compare it with the Python reference:
+--c-dir, build it with cffi (-std=c99 -ffp-contract=off -fno-fast-math
+-fno-math-errno; gcc and clang at -O0, -O2, -O3), and compare it with the Python
+reference:
   open loop    every output and state element of every step of the model's vector
                set, by ULP distance (f64 against the float reference, f32 against
                the float32 reference: 0 ULP each), for every compiler and level;

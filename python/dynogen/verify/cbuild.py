@@ -8,7 +8,7 @@ the hand-written helpers (dynogen_math.c) and a small harness into one CPython e
 module per model and imports it. Everything is compiled by the toolchain's compiler
 with exactly
 
-    -std=c99 -ffp-contract=off -fno-fast-math -O<level> -fPIC
+    -std=c99 -ffp-contract=off -fno-fast-math -fno-math-errno -O<level> -fPIC
 
 (nothing of Python's own CFLAGS), so the compiler matrix gcc/clang x -O0/-O2/-O3
 really builds what it names. The extension module is cffi's API-mode module
@@ -77,7 +77,8 @@ def _build_root() -> Path:
 BUILD_ROOT = _build_root()
 
 #: compiled into every build of the generated C (DESIGN.md, numeric-equivalence policy)
-FP_FLAGS = ("-std=c99", "-ffp-contract=off", "-fno-fast-math")
+#: (-fno-math-errno: the correctly rounded sqrt is the instruction, no libm call)
+FP_FLAGS = ("-std=c99", "-ffp-contract=off", "-fno-fast-math", "-fno-math-errno")
 COMPILERS = ("gcc", "clang")
 OPT_LEVELS = ("-O0", "-O2", "-O3")
 HARNESS_VERSION = "3"

@@ -11,7 +11,7 @@ and records outputs, state and parameters through the generated flat views.
 
 `run_sanitized` builds it with
 
-    -std=c99 -ffp-contract=off -fno-fast-math -O1 -g -fno-omit-frame-pointer
+    -std=c99 -ffp-contract=off -fno-fast-math -fno-math-errno -O1 -g -fno-omit-frame-pointer
     -fsanitize=address,undefined,float-divide-by-zero,float-cast-overflow
     -fno-sanitize-recover=all
 
