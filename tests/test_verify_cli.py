@@ -116,8 +116,10 @@ def test_an_unknown_model_exits_2_naming_the_registered_ones(tmp_path):
 
 def test_a_perturbed_c_is_not_equivalent_and_the_first_mismatch_is_reported(tmp_path):
     src = generated_sources()
+    # a coefficient of exp() in (25) a little off (one ULP off is caught too, but seldom
+    # changes a closed-loop trace within the quick windows: test_verify_openloop)
     bad = perturbed_copy(src, src.source(DEFAULT, "f64").name, "= 0.16666666666666602 + ",
-                         "= 0.16666666666666600 + ", dest=tmp_path / "c")
+                         "= 0.16666666 + ", dest=tmp_path / "c")
     out = tmp_path / "out"
     proc = _verify("--quick", "--precision", "f64", "--c-dir", bad.generated, "--out", out)
     assert proc.returncode == 1, proc.stdout + proc.stderr[-2000:]
@@ -134,6 +136,12 @@ def test_a_perturbed_c_is_not_equivalent_and_the_first_mismatch_is_reported(tmp_
     text = (out / "report.md").read_text()
     assert text.startswith("# dynogen verify: NOT EQUIVALENT")
     assert f"step {fm['step']}" in text
+    # in the loop too, with the first differing sample (the closed-loop workers hand back
+    # digests of their traces; a pair that differs is run again for its first mismatch)
+    cl = md["closed_loop"]["dlc"]["f64"]["comparison"]
+    assert not cl["identical"] and cl["mismatching_columns"]
+    assert cl["first_mismatch"]["sample"] >= 0 and cl["first_mismatch"]["column"] in cl["mismatching_columns"]
+    assert v["checks"][f"{DEFAULT.name}: closed_loop_dlc_f64_identical"] is False
 
 
 def test_c_that_does_not_compile_leaves_no_output(tmp_path):

@@ -80,3 +80,7 @@ def test_a_one_bit_difference_in_a_trace_is_found():
     assert cmp["mismatching_columns"] == ["T_cmd_l", "status_l"]
     assert cmp["first_mismatch"]["column"] == "T_cmd_l" and cmp["first_mismatch"]["sample"] == 7
     assert closedloop.compare_traces(ref, {k: v.copy() for k, v in ref.items()})["identical"]
+    # the digests of the traces tell the same columns apart
+    dig = closedloop.compare_digests(closedloop.trace_digest(ref), closedloop.trace_digest(got))
+    assert not dig["identical"] and dig["mismatching_columns"] == ["T_cmd_l", "status_l"]
+    assert closedloop.compare_digests(closedloop.trace_digest(ref), closedloop.trace_digest(ref))["identical"]

@@ -119,6 +119,64 @@ def run_scenario(name: str, cfg, make_controller, duration: float | None = None,
     return trace, metrics, seconds
 
 
+#: points of each plotted trace column kept by `reduce_run`
+PLOT_POINTS = 4000
+#: the trace columns of the report's closed-loop figures
+PLOT_COLUMNS = ("t", "omega_ref_l", "omega_dm_l", "T_cmd_l", "T_shaft_l", "T_theory_l", "T_model_l")
+
+
+def trace_digest(trace: dict) -> dict:
+    """Per column the sha256 of its bits (float64, NaN and -0.0 as they are), and the
+    number of samples: what a bit-for-bit comparison needs of a trace that is not kept."""
+    import hashlib
+    return {"samples": int(len(trace["t"])),
+            "columns": {k: hashlib.sha256(_bits(v).tobytes()).hexdigest() for k, v in trace.items()}}
+
+
+def plot_columns(trace: dict, points: int = PLOT_POINTS) -> dict:
+    """Decimated columns of a trace for the report's figures."""
+    n = len(trace["t"])
+    idx = np.unique(np.linspace(0, n - 1, min(n, points)).astype(np.int64))
+    return {c: np.asarray(trace[c])[idx].tolist() for c in PLOT_COLUMNS if c in trace}
+
+
+def reduce_run(run: dict) -> dict:
+    """A run (`python_run`, one precision of `c_runs`) with its trace replaced by its
+    digest and its plotted columns, so whole traces need not travel between processes."""
+    if "trace" in run:
+        tr = run.pop("trace")
+        run["digest"] = trace_digest(tr)
+        run["plot"] = plot_columns(tr)
+    return run
+
+
+def compare_digests(reference: dict, got: dict) -> dict:
+    """`compare_traces` from two digests: which columns differ (the first differing
+    sample needs the traces themselves: `first_mismatch` is None)."""
+    problems = []
+    a, b = reference["columns"], got["columns"]
+    if set(a) != set(b):
+        problems.append("the traces have different columns")
+    if reference["samples"] != got["samples"]:
+        problems.append(f"{got['samples']} samples, reference {reference['samples']}")
+    bad = sorted(k for k in a if k in b and a[k] != b[k])
+    return {"identical": not problems and not bad, "columns_compared": len(set(a) & set(b)),
+            "samples": reference["samples"], "mismatching_columns": bad, "first_mismatch": None,
+            "problems": problems, "compared": "sha256 of every column's bits"}
+
+
+def _compare(reference: dict, got: dict) -> dict:
+    if "trace" in reference and "trace" in got:
+        return compare_traces(reference["trace"], got["trace"])
+    ref_d = reference.get("digest") or trace_digest(reference["trace"])
+    got_d = got.get("digest") or trace_digest(got["trace"])
+    return compare_digests(ref_d, got_d)
+
+
+def _plot(run: dict) -> dict:
+    return run["plot"] if "plot" in run else run["trace"]
+
+
 @dataclass
 class ScenarioResult:
     scenario: str
@@ -194,18 +252,19 @@ def same_targets(targets32: dict, targets64: dict) -> bool:
 
 
 def combine(name: str, duration: float, c: dict, py: dict | None) -> ScenarioResult:
-    """The scenario's findings from the C runs and the Python run (f64)."""
+    """The scenario's findings from the C runs and the Python run (f64); runs may carry
+    their whole trace or, reduced (`reduce_run`), its digest and plotted columns."""
     res = ScenarioResult(name, duration)
     t64 = targets_met(name, py["metrics"]) if py is not None else None
     if "f64" in c:
         if py is None:
             raise ValueError("the f64 comparison needs the Python run")
-        cmp = compare_traces(py["trace"], c["f64"]["trace"])
+        cmp = _compare(py, c["f64"])
         res.f64 = {"comparison": cmp, "seconds_c": round(c["f64"]["seconds"], 2),
                    "seconds_python": round(py["seconds"], 2),
                    "metrics": _brief(c["f64"]["metrics"]),
                    "targets": targets_met(name, c["f64"]["metrics"])}
-        res.traces["f64_c"], res.traces["f64_py"] = c["f64"]["trace"], py["trace"]
+        res.traces["f64_c"], res.traces["f64_py"] = _plot(c["f64"]), _plot(py)
     if "f32" in c:
         m = c["f32"]["metrics"]
         targets = targets_met(name, m)
@@ -217,9 +276,9 @@ def combine(name: str, duration: float, c: dict, py: dict | None) -> ScenarioRes
                                                 if t["gated"] and t["met"]),
                    "seconds_c": round(c["f32"]["seconds"], 2),
                    "window_vs_float32_reference": c["f32"]["window"]}
-        res.traces["f32_c"] = c["f32"]["trace"]
+        res.traces["f32_c"] = _plot(c["f32"])
         if py is not None and "f64_py" not in res.traces:
-            res.traces["f64_py"] = py["trace"]
+            res.traces["f64_py"] = _plot(py)
     return res
 
 

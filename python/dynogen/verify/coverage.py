@@ -29,7 +29,6 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass, field
 
-import numpy as np
 
 #: (pattern in the origin chain, category); the first match wins
 CATEGORIES = (

@@ -34,8 +34,6 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-
 import dynogen
 
 from ..model import Model
@@ -111,23 +109,16 @@ def _closed_loop_job(kind, model_name, scenario, config_path, sources, precision
                                                 Progress(show_progress, t0=t0) if show_progress else None)
 
 
-def _run_job(kind, model, scenario, cfg, sources, precisions, duration, f32_window, progress):
+def _run_job(kind, model, scenario, cfg, sources, precisions, duration, f32_window, progress,
+             reduce: bool = True):
+    """One closed-loop job; reduced: the traces replaced by digests and plotted columns."""
     if kind == "python":
-        return closedloop.python_run(model, scenario, cfg, duration, progress)
+        run = closedloop.python_run(model, scenario, cfg, duration, progress)
+        return closedloop.reduce_run(run) if reduce else run
     b = cbuild.build(model, sources, cbuild.DEFAULT_TOOLCHAIN, precisions, Layout.of(model, cfg=cfg))
-    return closedloop.c_runs(model, scenario, cfg, {p: b for p in precisions}, precisions,
+    runs = closedloop.c_runs(model, scenario, cfg, {p: b for p in precisions}, precisions,
                              duration, f32_window, progress)
-
-
-def _plot_traces(res: closedloop.ScenarioResult, points: int = 4000) -> dict:
-    """Decimated columns of the closed-loop traces for the report's figures."""
-    keep = ("t", "omega_ref_l", "omega_dm_l", "T_cmd_l", "T_shaft_l", "T_theory_l", "T_model_l")
-    out = {}
-    for key, tr in res.traces.items():
-        n = len(tr["t"])
-        idx = np.unique(np.linspace(0, n - 1, min(n, points)).astype(np.int64))
-        out[key] = {c: tr[c][idx].tolist() for c in keep if c in tr}
-    return out
+    return {p: closedloop.reduce_run(r) for p, r in runs.items()} if reduce else runs
 
 
 def _open_loop(model: Model, cfg, sources: Sources, precisions, quick: bool, strict_coverage: bool,
@@ -311,9 +302,19 @@ def verify(cfg, models=None, precisions=("f64", "f32"), c_dir: Path | None = Non
                 for name in scenarios:
                     res = closedloop.combine(name, durations[name], runs[("c", m.name, name)],
                                              runs[("python", m.name, name)])
+                    if res.f64 and not res.f64["comparison"]["identical"]:
+                        # the digests differ: run the pair again, keeping the traces, to
+                        # find the first differing sample of each column
+                        progress(f"{m.name}: closed loop {name} f64 differs; running it again "
+                                 "for the first mismatch")
+                        res = closedloop.combine(name, durations[name], *[
+                            _run_job(kind, m, name, cfg, sources, precs[m.name], durations[name],
+                                     closedloop.F32_WINDOW_SECONDS, None, reduce=False)
+                            for kind in ("c", "python")])
                     data = res.as_dict()
                     md["closed_loop"][name] = data
-                    result.plots[m.name][f"closedloop_{name}"] = _plot_traces(res)
+                    result.plots[m.name][f"closedloop_{name}"] = {
+                        k: closedloop.plot_columns(v) for k, v in res.traces.items()}
                     key = f"{m.name}: closed_loop_{name}"
                     if "f64" in precs[m.name]:
                         ok = data["f64"]["comparison"]["identical"]

@@ -65,7 +65,6 @@ cffi, sanitizer runs, Cortex-M through QEMU):
 """
 from __future__ import annotations
 
-import math
 import struct
 from dataclasses import dataclass, field
 from pathlib import Path
