@@ -11,6 +11,7 @@ C only by +0.0/-0.0 where the plain and blend references differ (a `where` selec
 """
 from __future__ import annotations
 
+import functools
 import math
 import random
 from pathlib import Path
@@ -30,15 +31,20 @@ CFG = load_config()
 MODELS = {m.name: m for m in registry.models()}
 DEFAULT = registry.DEFAULT
 SPEED = [m.name for m in registry.speed_controllers()]
+#: (model, precision) of every registered model in the precisions it is generated in
+PAIRS = [(m.name, p) for m in registry.models() for p in m.precisions]
+SPEED_PAIRS = [(n, p) for n, p in PAIRS if n in SPEED]
 #: cases per precision: the default model as before, the others fewer (same code paths)
 COUNT = {"f64": 3000, "f32": 1200}
 COUNT_OTHER = {"f64": 800, "f32": 400}
 
 
+@functools.lru_cache(maxsize=None)
 def _params(model):
     return model.params_from_config(CFG)
 
 
+@functools.lru_cache(maxsize=None)
 def _names(model):
     iface = model.interface(_params(model))
     return list(element_names(iface.state)) + list(element_names(iface.outputs))
@@ -146,7 +152,7 @@ def ours(gen_dir, tmp_path_factory):
     build = tmp_path_factory.mktemp("build")
     return {(name, p): harness.GeneratedController.build(m, p, gen_dir, build,
                                                           m.interface(_params(m)))
-            for name, m in MODELS.items() for p in ("f64", "f32")}
+            for name, m in MODELS.items() for p in m.precisions}
 
 
 @pytest.fixture(scope="module")
@@ -154,7 +160,7 @@ def casadi_c(tmp_path_factory):
     build = tmp_path_factory.mktemp("casadi")
     return {(name, p): harness.CasadiC.build(trace.trace_model(m, CFG, p).step.function, p,
                                              build / name / p)
-            for name, m in MODELS.items() for p in ("f64", "f32")}
+            for name, m in MODELS.items() for p in m.precisions}
 
 
 def _params_flat(model, precision):
@@ -168,8 +174,7 @@ def test_every_registered_model_is_checked():
     assert set(SPEED) <= set(MODELS)
 
 
-@pytest.mark.parametrize("precision", ["f64", "f32"])
-@pytest.mark.parametrize("name", sorted(MODELS))
+@pytest.mark.parametrize("name, precision", PAIRS)
 def test_default_parameters_and_init_reset(ours, name, precision):
     model, ctl = MODELS[name], ours[(name, precision)]
     assert [R.bits(v, precision) for v in ctl.params_flat()] == \
@@ -184,8 +189,7 @@ def test_default_parameters_and_init_reset(ours, name, precision):
     assert ctl.reset() == state
 
 
-@pytest.mark.parametrize("precision", ["f64", "f32"])
-@pytest.mark.parametrize("name", sorted(MODELS))
+@pytest.mark.parametrize("name, precision", PAIRS)
 def test_values_functions_give_the_reference_element_order(ours, name, precision):
     """<prefix>_{state,params,out}_values_* and _in_from_values_*: every real element, in
     the order of the reference model's flatten (what the PIL records and any logger rely on)."""
@@ -215,8 +219,7 @@ def test_values_functions_give_the_reference_element_order(ours, name, precision
     assert [R.bits(getattr(dst, s.name), precision) for s in ctl.in_sig] == bits(u)
 
 
-@pytest.mark.parametrize("precision", ["f64", "f32"])
-@pytest.mark.parametrize("name", sorted(MODELS))
+@pytest.mark.parametrize("name, precision", PAIRS)
 def test_emitted_c_equals_reference_and_casadi_c(ours, casadi_c, name, precision):
     model = MODELS[name]
     ops = float_ops(precision)
@@ -331,8 +334,7 @@ def test_pow2i_nonpos_matches_ldexp_on_its_whole_domain(math_lib):
         assert math_lib.dynogen_pow2i_nonpos_f32(zero) == 1.0
 
 
-@pytest.mark.parametrize("precision", ["f64", "f32"])
-@pytest.mark.parametrize("name", SPEED)
+@pytest.mark.parametrize("name, precision", SPEED_PAIRS)
 def test_conditional_state_store_taken_both_ways(ours, name, precision):
     """The run-or-hold decision of the step: with run true the new state is stored, with
     run false (invalid input or disabled) the state is held and the outputs take their

@@ -40,6 +40,8 @@ def test_struct_layout_comes_from_the_signal_declarations(builds, model):
     b = builds[model.name]
     ffi, lay = b.ffi, b.layout
     for p, size in (("f64", 8), ("f32", 4)):
+        if p not in model.precisions:
+            continue
         assert ffi.sizeof(b.ctype("state", p)) == size * len(lay.state_elements)
         assert ffi.sizeof(b.ctype("params", p)) == size * len(lay.param_elements)
         assert ffi.sizeof(b.ctype("in", p)) == size * len(lay.inputs)
@@ -53,7 +55,7 @@ def test_struct_layout_comes_from_the_signal_declarations(builds, model):
 @pytest.mark.parametrize("model", MODELS, ids=lambda m: m.name)
 def test_default_parameters_are_the_configuration(builds, model):
     params = params_of(model)
-    for p in ("f64", "f32"):
+    for p in model.precisions:
         assert builds[model.name].flat_params(p).tobytes() == flat_params(model, params, p).tobytes()
 
 
@@ -62,8 +64,8 @@ def test_one_extension_per_model_keyed_by_its_prefix(builds):
     assert len(keys) == len(builds)
     for b in builds.values():
         assert b.path.name.startswith(f"{b.prefix}-")
-        assert b.precisions == ("f64", "f32")
-        for p in ("f64", "f32"):                       # both precisions in one module
+        assert b.precisions == b.model.precisions
+        for p in b.precisions:                         # both precisions in one module
             assert b.fn("step", p) and b.fn("harness_run", p)
 
 
@@ -111,7 +113,8 @@ def test_one_cffi_declaration_of_the_generated_api():
 
     for m in MODELS:
         lay = layout(m)
-        text = cbuild.cdef(lay, ("f64",))
-        assert compilers.cffi_cdef(m, lay.iface, "f64") in text
-        assert f"void {m.c_prefix}_in_from_values_f64(" in text
-        assert f"{m.c_prefix}_harness_run_f64(" in text
+        p = m.precisions[0]
+        text = cbuild.cdef(lay, (p,))
+        assert compilers.cffi_cdef(m, lay.iface, p) in text
+        assert f"void {m.c_prefix}_in_from_values_{p}(" in text
+        assert f"{m.c_prefix}_harness_run_{p}(" in text

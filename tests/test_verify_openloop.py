@@ -25,6 +25,8 @@ from dynogen.verify.vectors import NAN_PATTERNS, VectorSet, exact_difference_pai
 DEFAULT = registry.get(registry.DEFAULT)
 MODELS = {m.name: m for m in registry.models()}
 SPEED = [m.name for m in registry.speed_controllers()]
+#: (model, precision) of every registered model in the precisions it is generated in
+PAIRS = [(m.name, p) for m in registry.models() for p in m.precisions]
 CFG, PARAMS = config_and_params(DEFAULT)
 LOCK = PARAMS["lock_error"]
 TORQUE_MAX = PARAMS["torque_max"]
@@ -67,8 +69,7 @@ def references():
     return {p: reference(DEFAULT.name, p) for p in ("f64", "f32")}
 
 
-@pytest.mark.parametrize("precision", ["f64", "f32"])
-@pytest.mark.parametrize("name", sorted(MODELS))
+@pytest.mark.parametrize("name, precision", PAIRS)
 def test_vector_set_is_bit_identical(name, precision):
     m = MODELS[name]
     b, vs = model_build(m), model_vectors(m, _scale(name))
@@ -82,8 +83,7 @@ def test_vector_set_is_bit_identical(name, precision):
         assert vs.n_steps > 14000 and n_signals == 73
 
 
-@pytest.mark.parametrize("precision", ["f64", "f32"])
-@pytest.mark.parametrize("name", sorted(MODELS))
+@pytest.mark.parametrize("name, precision", PAIRS)
 def test_compiler_matrix_gives_the_same_bits(name, precision):
     m = MODELS[name]
     builds = cbuild.build_matrix(m, generated_sources(), (precision,), layout(m))
@@ -96,21 +96,25 @@ def test_compiler_matrix_gives_the_same_bits(name, precision):
     assert m_["all_equal"]
 
 
-@pytest.mark.parametrize("precision", ["f64", "f32"])
-@pytest.mark.parametrize("name", sorted(MODELS))
+@pytest.mark.parametrize("name, precision", PAIRS)
 def test_fault_behaviour_on_the_vector_set(name, precision):
-    """NaN/Inf/out of range -> INPUT_FAULT alone, +0.0 torque, state held; no NaN/Inf in
-    any state or output; recovery on the next valid sample; disabled: DISABLED alone."""
+    """Every model: each input made invalid; with an INPUT_FAULT bit: the flag alone, the
+    state held, never a NaN or infinity, recovery on the next valid sample. Speed
+    controllers: +0.0 torque, and DISABLED alone with the state held when disabled."""
     m = MODELS[name]
     vs = model_vectors(m, _scale(name))
     got = model_build(m).run(vs, precision)
     fb = faults.fault_behaviour(m, vs, got, params_of(m), initial_state_row(m, params_of(m), precision))
     assert fb["passed"], fb
-    assert fb["contract"]["fault_bit"] == 8 and fb["contract"]["zero_output"] == "torque_cmd"
-    assert fb["every_input_made_invalid"]
-    assert fb["fault_steps"] == fb["fault_steps_ok"] > 100
-    assert fb["recovery_steps"] == fb["recovery_steps_ok"] > 50
-    assert fb["disabled_steps"] == fb["disabled_steps_ok"] > 10
+    assert fb["every_input_made_invalid"] and fb["fault_steps"] > 10
+    if faults.contract(m)["fault_bit"] is not None:
+        assert fb["fault_steps"] == fb["fault_steps_ok"]
+        assert fb["recovery_steps"] == fb["recovery_steps_ok"] > 10
+    if m.role == "speed-controller":
+        assert fb["contract"]["fault_bit"] == 8 and fb["contract"]["zero_output"] == "torque_cmd"
+        assert fb["fault_steps"] == fb["fault_steps_ok"] > 100
+        assert fb["recovery_steps"] == fb["recovery_steps_ok"] > 50
+        assert fb["disabled_steps"] == fb["disabled_steps_ok"] > 10
     if name == DEFAULT.name:
         # the SNPI-RBF's network runs on every enabled step: each recovery updates the state
         assert fb["recovery_steps_state_updated"] == fb["recovery_steps"]

@@ -20,9 +20,8 @@ def vectors():
     return model_vectors(DEFAULT)
 
 
-@pytest.mark.parametrize("precision, cc", [("f64", "gcc"), ("f32", "gcc"), ("f64", "clang"),
-                                           ("f32", "clang")])
-@pytest.mark.parametrize("name", sorted(MODELS))
+@pytest.mark.parametrize("cc", ["gcc", "clang"])
+@pytest.mark.parametrize("name, precision", [(m.name, p) for m in registry.models() for p in m.precisions])
 def test_whole_vector_set_is_clean_and_bit_identical(name, precision, cc):
     m = MODELS[name]
     vs = model_vectors(m, 1.0 if name == DEFAULT.name else QUICK_SCALE)

@@ -55,45 +55,57 @@ def test_no_import_circle_in_the_verification_package():
 
 
 def test_no_stage_names_a_model():
-    """Neither a model's name, nor its C prefix, nor its Python module appears in a string
-    or an import of a verification stage (docstrings may mention them), nor in a template."""
-    words = set()
-    for m in registry.models():
-        words |= {m.name, m.c_prefix} | {mod.__name__.rsplit(".", 1)[-1] for mod in m.traced_modules
-                                         if mod.__name__.startswith("dynogen.controller.")}
-    words -= {"input_guard", "adhesion_limit", "elementary"}   # shared by the speed controllers
+    """No string of a verification stage is a model's name or holds its C prefix, and no
+    stage imports a model's own module (docstrings may mention them); no template holds
+    a prefix either. (The speed-controller vector generator runs the bench plant
+    to close its loops: a plant, not a model the stage verifies.)"""
+    names = {m.name for m in registry.models()}
+    prefixes = {m.c_prefix for m in registry.models()}
+    own = {mod.__name__ for m in registry.models() for mod in m.traced_modules
+           if mod.__name__.startswith("dynogen.controller.")}
+    own -= {"dynogen.controller.input_guard", "dynogen.controller.adhesion_limit"}  # shared
     files = [p for p in VERIFY.glob("*.py") if p.stem not in OUTSIDE | TEST_HELPERS]
     files += [ROOT / "python" / "dynogen" / "commands" / "verify.py", ROOT / "codegen" / "harness.py",
               ROOT / "codegen" / "reference.py", ROOT / "codegen" / "compilers.py"]
     for path in files:
-        for text in _strings_and_imports(path):
-            for w in sorted(words):
-                assert not re.search(rf"(?<![\w-]){re.escape(w)}(?![\w-])", text), (path.name, w, text)
-    for path in (VERIFY / "templates").glob("*.j2"):
-        for w in sorted(words):
-            assert not re.search(rf"(?<![\w-]){re.escape(w)}(?![\w-])", path.read_text()), (path.name, w)
-    for path in (ROOT / "codegen" / "cffi_templates").glob("*.j2"):
-        assert "dynogen_ctrl" not in path.read_text()
+        strings, imports = _strings_and_imports(path)
+        for text in strings:
+            assert text not in names, (path.name, text)
+            for w in prefixes:
+                assert not re.search(rf"(?<!\w){re.escape(w)}(?!\w)", text), (path.name, w, text)
+        for module in imports:
+            assert module not in own, (path.name, module)
+    for path in list((VERIFY / "templates").glob("*.j2")) + list((ROOT / "codegen" / "cffi_templates").glob("*.j2")):
+        text = path.read_text()
+        for w in prefixes:
+            assert not re.search(rf"(?<!\w){re.escape(w)}(?!\w)", text), (path.name, w)
 
 
-def _strings_and_imports(path: Path) -> list[str]:
-    """String constants (but docstrings) and imported names of a Python file."""
+def _strings_and_imports(path: Path) -> tuple[list[str], list[str]]:
+    """(string constants but docstrings, absolute names of the imported modules) of a
+    Python file of the dynogen package."""
     tree = ast.parse(path.read_text())
+    package = "dynogen.codegen" if path.parent.name == "codegen" else \
+        "dynogen." + path.parent.name
     docs = set()
     for node in ast.walk(tree):
         if isinstance(node, (ast.Module, ast.FunctionDef, ast.ClassDef, ast.AsyncFunctionDef)):
             body = getattr(node, "body", [])
             if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant):
                 docs.add(id(body[0].value))
-    out = []
+    strings, imports = [], []
     for node in ast.walk(tree):
         if isinstance(node, ast.Constant) and isinstance(node.value, str) and id(node) not in docs:
-            out.append(node.value)
+            strings.append(node.value)
         elif isinstance(node, ast.ImportFrom):
-            out.append((node.module or "") + " " + " ".join(a.name for a in node.names))
+            base = node.module or ""
+            if node.level:
+                parent = package.split(".")[:len(package.split(".")) - node.level + 1]
+                base = ".".join(parent + ([node.module] if node.module else []))
+            imports += [base] + [f"{base}.{a.name}" for a in node.names]
         elif isinstance(node, ast.Import):
-            out.append(" ".join(a.name for a in node.names))
-    return out
+            imports += [a.name for a in node.names]
+    return strings, imports
 
 
 def test_c_programs_come_from_packaged_templates():
@@ -105,7 +117,7 @@ def test_c_programs_come_from_packaged_templates():
     assert "cffi_templates/*.j2" in data["package-data"]["dynogen.codegen"]
     # no C program inside the Python sources of the stage
     for path in VERIFY.glob("*.py"):
-        for text in _strings_and_imports(path):
+        for text in _strings_and_imports(path)[0]:
             assert "int main(" not in text and "#include <" not in text, path.name
             assert not re.search(r"^\s*(?:static )?(?:void|uint32_t|float\w*|double) \w+\(", text,
                                  re.M), (path.name, text[:200])
