@@ -202,9 +202,12 @@ F32_WINDOW_SECONDS = 1.0
 
 
 def c_runs(model, name: str, cfg, builds: dict[str, Build], precisions, duration: float,
-           f32_window: float = F32_WINDOW_SECONDS, progress=None) -> dict:
+           f32_window: float = F32_WINDOW_SECONDS, progress=None, reduce: bool = False) -> dict:
     """The model's C in the loop: f64 trace; f32 metrics, targets and the window
-    compared with the model's float32 Python reference in the loop."""
+    compared with the model's float32 Python reference in the loop. reduce: each trace
+    replaced by its digest and plotted columns as soon as it is done with
+    (`reduce_run`), so no two whole traces are held at once."""
+    keep = reduce_run if reduce else (lambda run: run)
     from ..controller import ControllerRunner
     from ..ops import FLOAT32
 
@@ -218,7 +221,8 @@ def c_runs(model, name: str, cfg, builds: dict[str, Build], precisions, duration
         b = builds["f64"]
         say(f"{model.name}: closed loop {name} ({duration:g} s), f64 C in the loop")
         tr, m, sec = run_scenario(name, cfg, lambda side: CController(b, "f64"), duration, show)
-        out["f64"] = {"trace": tr, "metrics": m, "seconds": sec}
+        out["f64"] = keep({"trace": tr, "metrics": m, "seconds": sec})
+        del tr
     if "f32" in precisions:
         b = builds["f32"]
         say(f"{model.name}: closed loop {name} ({duration:g} s), f32 C in the loop")
@@ -229,8 +233,8 @@ def c_runs(model, name: str, cfg, builds: dict[str, Build], precisions, duration
                                     window, False)
         n = len(tr_w["t"])
         cmp = compare_traces(tr_w, {k: v[:n] for k, v in tr.items()})
-        out["f32"] = {"trace": tr, "metrics": m, "seconds": sec,
-                      "window": dict(cmp, seconds=window)}
+        out["f32"] = keep({"trace": tr, "metrics": m, "seconds": sec,
+                           "window": dict(cmp, seconds=window)})
     return out
 
 

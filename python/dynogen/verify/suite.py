@@ -116,9 +116,8 @@ def _run_job(kind, model, scenario, cfg, sources, precisions, duration, f32_wind
         run = closedloop.python_run(model, scenario, cfg, duration, progress)
         return closedloop.reduce_run(run) if reduce else run
     b = cbuild.build(model, sources, cbuild.DEFAULT_TOOLCHAIN, precisions, Layout.of(model, cfg=cfg))
-    runs = closedloop.c_runs(model, scenario, cfg, {p: b for p in precisions}, precisions,
-                             duration, f32_window, progress)
-    return {p: closedloop.reduce_run(r) for p, r in runs.items()} if reduce else runs
+    return closedloop.c_runs(model, scenario, cfg, {p: b for p in precisions}, precisions,
+                             duration, f32_window, progress, reduce=reduce)
 
 
 def _open_loop(model: Model, cfg, sources: Sources, precisions, quick: bool, strict_coverage: bool,
