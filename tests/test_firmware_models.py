@@ -31,11 +31,15 @@ CONFIGS = [("cortex-m4f", "f32"), ("cortex-m7", "f64"), ("cortex-m7", "f32")]
 #: every registered speed controller but the default (which test_firmware_pil.py runs)
 MODELS = [m.name for m in registry.speed_controllers() if m.name != registry.DEFAULT]
 #: targets of issue 5 a speed controller misses (firmware_stub/README.md, "Figures"), with
-#: the most its figure may reach: the SNPI-RBF's tightest configuration plus the
-#: feedforward's input check, lag and sum
+#: the most its figure may reach: snpi-rbf-ff adds to the SNPI-RBF a bench observer (an
+#: exact sample model with a Kalman correction), the feedforward and the yield, about
+#: 120 operations per step; measured 1114 (M4F f32), 1148 (M7 f32), 1217 (M7 f64)
+#: instructions and 480 B of M7 f64 stack, bounds about 3 % above
 KNOWN_MISSES = {
-    ("snpi-rbf-ff", "cortex-m7", "f64"): {"instructions_per_step_max": 1030,
-                                          "step_stack_bytes": 272},
+    ("snpi-rbf-ff", "cortex-m4f", "f32"): {"instructions_per_step_max": 1150},
+    ("snpi-rbf-ff", "cortex-m7", "f32"): {"instructions_per_step_max": 1180},
+    ("snpi-rbf-ff", "cortex-m7", "f64"): {"instructions_per_step_max": 1250,
+                                          "step_stack_bytes": 496},
 }
 #: length factor of the vector sets: the closed-loop and random sequences at a third of
 #: their length; every boundary, clamp and bad-value sequence is kept whole
