@@ -84,7 +84,8 @@ def test_trace_records_model_source_lines(traced64):
 
 
 def test_reset_function_is_initial_state(traced64):
-    st_sig, _, _, par_sig = R.signals(M, N)
+    iface = SNPI.interface(PARAMS)
+    st_sig, par_sig = iface.state, iface.params
     expected = flatten(st_sig, snpi_rbf.initial_state(PARAMS, float_ops("f64")))
     got = np.array(traced64.reset.function(flatten(par_sig, PARAMS))).ravel().tolist()
     assert [R.bits(v, "f64") for v in got] == [R.bits(v, "f64") for v in expected]
@@ -96,15 +97,16 @@ def _casadi_eval(fn, state, inputs, params_flat):
 
 
 def test_casadi_function_equals_float_reference(traced64):
-    st_sig, _, out_sig, par_sig = R.signals(M, N)
+    iface = SNPI.interface(PARAMS)
+    st_sig, out_sig, par_sig = iface.state, iface.outputs, iface.params
     names = list(element_names(st_sig)) + list(element_names(out_sig))
     pflat = flatten(par_sig, PARAMS)
     ops = float_ops("f64")
     vs_blend, vs_plain = R.Comparison(), R.Comparison()
-    for case, (state, inputs) in enumerate(R.test_vectors(PARAMS, M, N, 4000, seed=11)):
+    for case, (state, inputs) in enumerate(R.test_vectors(SNPI, PARAMS, 4000, seed=11)):
         got = _casadi_eval(traced64.step.function, state, inputs, pflat)
-        plain = R.reference_step(state, inputs, PARAMS, M, N, ops)
-        blend = R.reference_step(state, inputs, PARAMS, M, N, R.BLEND["f64"])
+        plain = R.reference_step(SNPI, state, inputs, PARAMS, ops)
+        blend = R.reference_step(SNPI, state, inputs, PARAMS, R.BLEND["f64"])
         R.compare(got, blend, "f64", case, names, result=vs_blend)
         R.compare(got, plain, "f64", case, names, R.zero_sign_mask(plain, blend, "f64"),
                   result=vs_plain)
@@ -116,7 +118,8 @@ def test_casadi_function_equals_float_reference(traced64):
 
 def test_numeric_check_catches_a_wrong_graph(traced64):
     """Negative control: a graph that differs by one rounding is detected."""
-    st_sig, _, out_sig, par_sig = R.signals(M, N)
+    iface = SNPI.interface(PARAMS)
+    st_sig, out_sig, par_sig = iface.state, iface.outputs, iface.params
     x = casadi.SX.sym("state", traced64.step.function.nnz_in(0))
     u = casadi.SX.sym("inputs", traced64.step.function.nnz_in(1))
     p = casadi.SX.sym("params", traced64.step.function.nnz_in(2))
@@ -125,8 +128,8 @@ def test_numeric_check_catches_a_wrong_graph(traced64):
     names = list(element_names(st_sig)) + list(element_names(out_sig))
     pflat = flatten(par_sig, PARAMS)
     cmp = R.Comparison()
-    for case, (state, inputs) in enumerate(R.test_vectors(PARAMS, M, N, 100, seed=2)):
+    for case, (state, inputs) in enumerate(R.test_vectors(SNPI, PARAMS, 100, seed=2)):
         got = _casadi_eval(wrong, state, inputs, pflat)
-        R.compare(got, R.reference_step(state, inputs, PARAMS, M, N, float_ops("f64")), "f64",
+        R.compare(got, R.reference_step(SNPI, state, inputs, PARAMS, float_ops("f64")), "f64",
                   case, names, result=cmp)
     assert cmp.mismatches
