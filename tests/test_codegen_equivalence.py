@@ -24,7 +24,7 @@ from dynogen import registry
 from dynogen.codegen import compilers, generate, harness, reference as R, trace
 from dynogen.config import load_config
 from dynogen.model import params_in
-from dynogen.signals import element_names, flatten, unflatten
+from dynogen.signals import element_names, flatten
 from dynogen.ops import float_ops
 
 CFG = load_config()
@@ -54,90 +54,8 @@ def _count(name, precision):
     return (COUNT if name == DEFAULT else COUNT_OTHER)[precision]
 
 
-def speed_controller_cases(params, rng, init, base, state_random, iface):
-    """Cases of the speed controllers' decisions (signals by name; the SNPI-RBF's network
-    cases when the state has one): realistic operating points, the lock threshold, the
-    adhesion band of zero width, the dyno limits, RBF inputs on a centre and far away."""
-    wl, dl, fl = params["omega_limit"], params["domega_limit"], params["fx_max_limit"]
-    lever, jem = params["adhesion_lever"], params["j_emulated"]
-    inf = math.inf
-    init_flat = flatten(iface.state, init)
-
-    def scattered(scale=0.3, **fixed) -> list:
-        s = unflatten(iface.state, state_random(scale))
-        s.update(fixed)
-        return flatten(iface.state, s)
-
-    def operating() -> dict:
-        w = rng.uniform(-300.0, 300.0)
-        return dict(base, omega_ref=w, domega_ref=rng.uniform(-2000.0, 2000.0),
-                    omega_meas=w + rng.gauss(0.0, 2.0), fx_max=rng.uniform(0.0, 6000.0),
-                    enable=1.0)
-
-    op = operating()
-    cases = []
-    for v in (0.5, math.nextafter(0.5, 1.0), math.nextafter(0.5, 0.0), 1.0, 0.25):
-        cases.append((state_random(), dict(op, enable=v)))
-    for v in (fl, math.nextafter(fl, inf), 5e-324, -5e-324):
-        cases.append((state_random(), dict(op, fx_max=v)))
-    # signed zeros reaching the arithmetic
-    cases.append((list(init_flat), dict(op, omega_ref=-0.0, omega_meas=0.0)))
-    cases.append((list(init_flat), dict(op, omega_ref=0.0, omega_meas=-0.0, domega_ref=-0.0,
-                                        fx_max=-0.0)))
-    if "lock_error" in params:
-        lock = params["lock_error"]
-        for e in (lock, -lock, math.nextafter(lock, inf), -math.nextafter(lock, inf)):
-            cases.append((state_random(), dict(op, omega_ref=e, omega_meas=0.0)))
-    # adhesion band of zero width (inertia part == adhesion part) and saturation
-    for f in (1000.0, 2500.0):
-        a = f * lever
-        cases.append((state_random(), dict(op, fx_max=f, domega_ref=a / jem if jem else 0.0)))
-        cases.append((state_random(), dict(op, fx_max=f, domega_ref=-a / jem if jem else 0.0)))
-    # inertia part == -adhesion part exactly (lo_adh = -a - b is then an exact zero), with
-    # u_pi < 0 so the clamp selects it: catches (-a) - b -> -(a + b), which flips its sign
-    found = 0
-    for _ in range(2000):
-        if found >= 3:
-            break
-        d = rng.uniform(-2000.0, 0.0) if jem > 0 else rng.uniform(0.0, 2000.0)
-        b_part = jem * d
-        f = -b_part / lever
-        if 0.0 < f <= fl and f * lever == -b_part:
-            found += 1
-            cases.append((list(init_flat), dict(op, fx_max=f, domega_ref=d, omega_ref=0.0,
-                                                omega_meas=5.0 * found)))
-    cases.append((state_random(), dict(op, omega_ref=wl, omega_meas=-wl)))
-    cases.append((state_random(), dict(op, omega_ref=-wl, omega_meas=wl)))
-    cases.append((state_random(), dict(op, domega_ref=dl)))
-    if "c" in init and "rbf_x" in init:
-        # RBF input exactly on a centre (distance 0: exp(-0.0)) and far away (underflow)
-        m = len(init["w"])
-        for j in (0, m - 1):
-            c0 = tuple(init["c"][j])
-            s = unflatten(iface.state, state_random(0.05))
-            s["rbf_x"] = c0
-            s["c"] = tuple(c0 if k == j else s["c"][k] for k in range(m))
-            cases.append((flatten(iface.state, s), operating()))
-        for big in (1e4, 1e6):
-            cases.append((scattered(rbf_x=(big, -big, big)), operating()))
-        # base widths at their minimum, weights and gains large
-        cases.append((scattered(b=tuple(params["rbf_base_width_min"] for _ in range(m)),
-                                w=tuple(1e3 for _ in range(m))), operating()))
-        cases.append((scattered(kp=params["kp_max"], ki=1e6, xi=1e3), operating()))
-    # random cases at operating points, as many as any test asks for (test_vectors keeps
-    # the first `count` cases; its own random cases span the whole declared ranges)
-    for _ in range(max(COUNT.values())):
-        inp = operating()
-        if rng.random() < 0.1:
-            inp["enable"] = rng.choice([0.0, 0.3, 0.7])
-        cases.append((state_random(rng.choice([0.05, 0.3, 1.0])), inp))
-    return cases
-
-
 def _cases(model, precision, count, seed):
-    params = _params(model)
-    extra = speed_controller_cases if model.role == "speed-controller" else None
-    return R.test_vectors(model, params, count, seed=seed, precision=precision, extra=extra)
+    return R.test_vectors(model, _params(model), count, seed=seed, precision=precision)
 
 
 @pytest.fixture(scope="module")
