@@ -1,5 +1,6 @@
 """ASan + UBSan (with float-divide-by-zero and float-cast-overflow) over every model's
-vector set (the default model's whole set, the others their reduced set)."""
+vector set (the default model's whole set with gcc and clang, the others their reduced
+set with gcc)."""
 import re
 
 import pytest
@@ -20,8 +21,13 @@ def vectors():
     return model_vectors(DEFAULT)
 
 
-@pytest.mark.parametrize("cc", ["gcc", "clang"])
-@pytest.mark.parametrize("name, precision", [(m.name, p) for m in registry.models() for p in m.precisions])
+#: the default model with gcc and clang; the others with gcc (as `dynogen verify --quick`;
+#: the full run takes both compilers for every model)
+RUNS = [(m.name, p, cc) for m in registry.models() for p in m.precisions
+        for cc in (("gcc", "clang") if m.name == DEFAULT.name else ("gcc",))]
+
+
+@pytest.mark.parametrize("name, precision, cc", RUNS)
 def test_whole_vector_set_is_clean_and_bit_identical(name, precision, cc):
     m = MODELS[name]
     vs = model_vectors(m, 1.0 if name == DEFAULT.name else QUICK_SCALE)
