@@ -15,7 +15,8 @@ with the same compiler and flags (and -lm: CasADi's C calls libm). The Python re
 steps `model.step` over the same rows with FLOAT64 (plain floats) and FLOAT32
 (numpy.float32 op by op). Best of R repetitions for each; all in this one process, so
 the ratios compare like with like on this machine.
-Aim (issue 4): the generated C step <= 150 ns, and >= 50x the Python reference.
+Aim (issue 4, for the speed controllers' step): the generated C <= 150 ns, and >= 50x
+the Python reference; the other models' figures are printed without an aim.
 """
 from __future__ import annotations
 
@@ -152,10 +153,13 @@ def main() -> int:
                 py_ns = python_ns_per_step(model, precision, rows,
                                            min(args.python_steps, rows.shape[0]), args.repeat)
                 ratio = py_ns / c_ns
-                met = c_ns <= AIM_NS and ratio >= AIM_RATIO
-                ok &= met
+                verdict = "-"
+                if model.role == "speed-controller":      # the aim is the controller step's
+                    met = c_ns <= AIM_NS and ratio >= AIM_RATIO
+                    ok &= met
+                    verdict = "met" if met else "NOT met"
                 print(f"{model.name:<14} {precision:<5} {rows.shape[0]:>6} {c_ns:8.1f} {cas:>9} "
-                      f"{py_ns:10.0f} {ratio:8.0f}x   {'met' if met else 'NOT met'}")
+                      f"{py_ns:10.0f} {ratio:8.0f}x   {verdict}")
     return 0 if ok else 1
 
 
