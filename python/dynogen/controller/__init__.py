@@ -33,9 +33,16 @@ class ControllerRunner:
     def reset(self) -> None:
         self.state = self.model.initial_state(self.params, self.ops)
 
-    def step(self, enable=1.0, **signals) -> dict:
+    def step(self, *values, enable=1.0, **signals) -> dict:
+        """One sample. The inputs by name (`enable` defaults to 1), or the first ones
+        positionally in the model's declaration order (e.g. omega_ref, domega_ref,
+        omega_meas, fx_max, enable)."""
         c = self.ops.const
-        signals["enable"] = enable
+        if len(values) > len(self._names):
+            raise TypeError(f"model {self.model.name} has {len(self._names)} inputs, "
+                            f"{len(values)} values given")
+        signals.setdefault("enable", enable)
+        signals.update(zip(self._names, values))
         missing = [n for n in self._names if n not in signals]
         if missing:
             raise KeyError(f"model {self.model.name} needs the inputs {', '.join(missing)}")
