@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import registry
+from .. import mdf, registry
 from ..config import load_config
 from ..scenarios.definitions import SCENARIOS, build_scenario
 from .output import staged_output
@@ -43,6 +43,7 @@ def register(sub) -> None:
     p.add_argument("--profile", action="store_true",
                    help="also time each instance's step (sil.json ns_per_step_of)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    mdf.add_format_argument(p)
     p.add_argument("--out", type=Path, required=True, help="output folder (replaced when complete)")
     p.set_defaults(run=run)
 
@@ -131,6 +132,10 @@ def run(args: argparse.Namespace) -> int:
     if args.precision not in model.precisions:
         err(f"{model.name} is not generated in {args.precision}")
         return 2
+    missing = mdf.check_format(args.format)
+    if missing:
+        err(f"--format {args.format}: {missing}")
+        return 1
     cfg = load_config(args.config)
     scenario = build_scenario(args.scenario, cfg)
     mode = "realtime" if args.realtime else ("profile" if args.profile else "run")
@@ -149,7 +154,6 @@ def run(args: argparse.Namespace) -> int:
 
 def _run(args, model, cfg, scenario, mode, progress, err, started, figures) -> int:
     from ..scenarios.metrics import compare_controllers_text, compute_metrics
-    from ..scenarios.simulate import write_trace_csv
     from ..sil.build import BuildError
     from ..sil.harness import PlanError
     from ..sil.loop import run_sil
@@ -178,7 +182,8 @@ def _run(args, model, cfg, scenario, mode, progress, err, started, figures) -> i
         metrics.update({"scenario": scenario.name, "controller": model.name})
         if args.precision != "f64":
             metrics["precision"] = args.precision
-        write_trace_csv(trace, out / "trace.csv")
+        mdf.write_traces(trace, out, args.format, model, args.precision,
+                         title=f"dynogen sil, {scenario.name}, {model.name} ({args.precision})")
         (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
         phases["csv_written_s"] = time.perf_counter() - started
         if figures is not None:

@@ -12,7 +12,8 @@ from ..controller import ControllerRunner
 from ..scenarios.definitions import SCENARIOS, build_scenario
 from ..scenarios.metrics import compare_controllers_text, compute_metrics
 from ..scenarios.plots import plot_trace
-from ..scenarios.simulate import simulate, write_trace_csv
+from ..scenarios.simulate import simulate
+from .. import mdf
 from .output import staged_output
 
 
@@ -37,6 +38,7 @@ def register(sub) -> None:
     p.add_argument("--duration", type=float, default=None,
                    help="simulated seconds (default: the scenario's full length)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    mdf.add_format_argument(p)
     p.add_argument("--out", type=Path, required=True, help="output folder (replaced when complete)")
     p.set_defaults(run=run)
 
@@ -46,6 +48,10 @@ def run(args: argparse.Namespace) -> int:
     if args.duration is not None and not args.duration > 0.0:
         print(f"dynogen simulate: --duration {args.duration} must be positive", file=sys.stderr)
         return 2
+    missing = mdf.check_format(args.format)
+    if missing:
+        print(f"dynogen simulate: --format {args.format}: {missing}", file=sys.stderr)
+        return 1
     scenario = build_scenario(args.scenario, cfg)
     names = [m.name for m in registry.speed_controllers()] if args.controller == "all" \
         else [args.controller]
@@ -59,7 +65,8 @@ def run(args: argparse.Namespace) -> int:
                              duration=args.duration, progress=True)
             metrics = compute_metrics(trace, cfg.controller.sample_time, scenario.name)
             metrics.update({"scenario": scenario.name, "controller": name})
-            write_trace_csv(trace, folder / "trace.csv")
+            mdf.write_traces(trace, folder, args.format, name,
+                             title=f"dynogen simulate, {scenario.name}, {name}")
             (folder / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
             if not args.no_plots:
                 plot_trace(trace, folder, f"{scenario.name}, {name}")
