@@ -3,6 +3,7 @@
 #   make                          production images of every target/precision (MODEL)
 #   make image TARGET=cortex-m7 PRECISION=f32 VARIANT=pil MODEL=dynogen_pi
 #   make model-header MODEL=dynogen_smc PRECISION=f64   only write fw_model.h
+#   make image VARIANT=xcp        M4F image with the XCP slave on UART0, and its A2L
 #   make plugin                   the QEMU instruction-count plugin (host gcc)
 #   make clean
 #
@@ -17,6 +18,10 @@
 #           cortex-m7  (QEMU mps2-an500, default precision f64)
 # PRECISION f32 | f64  (f64 on cortex-m4f runs on software double precision)
 # VARIANT   production (no semihosting, no stdio) | pil (semihosting vector player)
+#           | xcp (the control loop fed from the model's vector set in flash, an XCP on
+#           SxI slave on UART0 for calibration and DAQ, the A2L written next to the ELF)
+# XCP_ROWS  xcp: rows of the vector set in the image, played in a loop (default 8192)
+# PYTHON    xcp: the Python with dynogen installed (default: the repository's .venv)
 # FAULT_TEST 0 | 1 (PIL: undefined instruction at start) | 2 (PIL: hangs)
 # C_SRC     hand-written controller support C (dynogen_types.h, dynogen_math.c)
 # GEN_DIR   generated model C (<MODEL>_<prec>.{h,c}, <MODEL>_params_<prec>.c)
@@ -83,8 +88,11 @@ else
     $(error the production firmware runs a speed controller: ROLE=model builds VARIANT=pil only)
   endif
 endif
-ifeq ($(filter $(VARIANT),production pil),)
-  $(error VARIANT must be production or pil, not '$(VARIANT)')
+ifeq ($(filter $(VARIANT),production pil xcp),)
+  $(error VARIANT must be production, pil or xcp, not '$(VARIANT)')
+endif
+ifeq ($(VARIANT)$(ROLE),xcpmodel)
+  $(error the XCP build runs a speed controller: ROLE=model builds VARIANT=pil only)
 endif
 ifneq ($(FAULT_TEST),0)
   ifneq ($(VARIANT),pil)
@@ -146,19 +154,39 @@ PIL_SRC := $(FW_DIR)/pil/main_pil.c $(FW_DIR)/pil/hal_pil.c $(FW_DIR)/pil/fault_
 CTRL_SRC := $(GEN_DIR)/$(MODEL)_$(PRECISION).c $(GEN_DIR)/$(MODEL)_params_$(PRECISION).c \
             $(C_SRC)/dynogen_math.c
 
+# The XCP build: its own entry and HAL side, the slave, the UART driver, the production
+# fault reaction, and the vector table generated into the build folder. UART0 and the
+# RAM (the slave's memory access) are objects placed by the link, like regs.h's.
+XCP_SRC := $(FW_DIR)/src/xcp_main.c $(FW_DIR)/src/xcp_hal.c $(FW_DIR)/src/xcp.c \
+           $(FW_DIR)/src/uart_cmsdk.c $(FW_DIR)/src/fault_prod.c
+XCP_ROWS ?= 8192
+PYTHON ?= $(firstword $(wildcard $(FW_DIR)/../.venv/bin/python) python3)
+XCP_VECTORS_C := $(OUT)/gen/xcp_vectors.c
+XCP_A2L := $(OUT)/$(NAME).a2l
+XCP_LDFLAGS := -Wl,--defsym=fw_reg_uart0=0x40004000 -Wl,--defsym=xcp_mem_ram=0x20000000
+
 ifeq ($(VARIANT),pil)
   FW_SRC := $(COMMON_SRC) $(PIL_SRC)
+else ifeq ($(VARIANT),xcp)
+  FW_SRC := $(COMMON_SRC) $(XCP_SRC)
+  LDFLAGS += $(XCP_LDFLAGS)
 else
   FW_SRC := $(COMMON_SRC) $(PROD_SRC)
 endif
 
 FW_OBJ := $(patsubst $(FW_DIR)/%.c,$(OUT)/fw/%.o,$(FW_SRC))
+ifeq ($(VARIANT),xcp)
+  FW_OBJ += $(OUT)/fw/gen/xcp_vectors.o
+endif
 CTRL_OBJ := $(OUT)/ctrl/$(MODEL)_$(PRECISION).o $(OUT)/ctrl/$(MODEL)_params_$(PRECISION).o \
             $(OUT)/ctrl/dynogen_math.o
 OBJ := $(FW_OBJ) $(CTRL_OBJ)
 
 # Rebuild everything when the configuration (flags, source folders) changes.
 CONFIG_TEXT := $(MODEL) $(ROLE) $(STATUS) $(PERIOD_US) $(CC) $(CFLAGS) $(CTRL_CFLAGS) $(STARTUP_CFLAGS) $(LDFLAGS) $(LDLIBS) $(C_SRC) $(GEN_DIR)
+ifeq ($(VARIANT),xcp)
+  CONFIG_TEXT += $(XCP_ROWS) $(PYTHON)
+endif
 CONFIG_STAMP := $(OUT)/build.cfg
 
 PLUGIN_SRC := $(FW_DIR)/plugin/insn_count.c
@@ -171,7 +199,7 @@ all:
 	$(MAKE) -f $(FW_DIR)/Makefile image TARGET=cortex-m7 PRECISION=f64 VARIANT=production MODEL=$(MODEL)
 	$(MAKE) -f $(FW_DIR)/Makefile image TARGET=cortex-m7 PRECISION=f32 VARIANT=production MODEL=$(MODEL)
 
-image: check-sources $(ELF)
+image: check-sources $(ELF) $(if $(filter xcp,$(VARIANT)),$(XCP_A2L))
 	@echo "$(ELF) ($(QEMU_MACHINE))"
 
 model-header: $(MODEL_HEADER)
@@ -208,6 +236,20 @@ $(OUT)/ctrl/%.o: $(GEN_DIR)/%.c $(CONFIG_STAMP)
 $(OUT)/ctrl/dynogen_math.o: $(C_SRC)/dynogen_math.c $(CONFIG_STAMP)
 	@mkdir -p $(dir $@)
 	$(CC) $(CTRL_CFLAGS) -c $< -o $@
+
+# xcp: the model's vector set as C data, and the A2L of the image (dynogen a2l)
+A2L_PY := $(wildcard $(FW_DIR)/../python/dynogen/a2l/*.py $(FW_DIR)/../python/dynogen/a2l/templates/*.j2)
+$(XCP_VECTORS_C): $(CONFIG_STAMP) $(A2L_PY)
+	@mkdir -p $(dir $@)
+	$(PYTHON) -m dynogen.a2l.vector_table --prefix $(MODEL) --precision $(PRECISION) \
+	  --rows $(XCP_ROWS) --out $@
+
+$(OUT)/fw/gen/xcp_vectors.o: $(XCP_VECTORS_C) $(CONFIG_STAMP) $(MODEL_HEADER)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -c $< -o $@
+
+$(XCP_A2L): $(ELF) $(A2L_PY)
+	$(PYTHON) -m dynogen a2l --elf $< --out $@
 
 $(ELF): $(OBJ) $(FW_DIR)/mps2.ld $(CONFIG_STAMP)
 	$(CC) $(LDFLAGS) $(OBJ) $(LDLIBS) -o $@
