@@ -21,6 +21,7 @@ import pytest
 from dynogen import registry
 from dynogen.cli import main
 from dynogen.config import load_config
+from dynogen.fmu.variables import RENAMED
 from dynogen.verify.reference import run_reference
 from dynogen.verify.vectors import VectorSet, generate_vectors
 
@@ -102,7 +103,7 @@ def _compare(fmu, model, vs: VectorSet, precision: str) -> tuple[int, int]:
     bad = total = 0
     for name in ref.output_names:
         want = _int_view(ref.outputs[name], precision)
-        got = res[name][1:]
+        got = res[RENAMED.get(name, name)][1:]      # the DVRRT's `time` is `model_time`
         if ref.outputs[name].dtype.kind == "f":
             assert got.dtype == (np.float32 if precision == "f32" else np.float64), name
         got = _int_view(got, precision)
@@ -237,10 +238,11 @@ def test_source_fmu_compiled_by_fmpy_gives_the_same_bits(tmp_path):
     assert total > 7 * 1000 and bad == 0
 
 
-@pytest.mark.parametrize("key", [("bench", "2", "f64"), ("vcu", "3", "f32")],
+@pytest.mark.parametrize("key", [("bench", "2", "f64"), ("vcu", "3", "f32"), ("dvrrt", "3", "f64")],
                          ids=lambda k: "-".join(k))
 def test_plant_model_fmu_is_bit_identical(tmp_path, key):
-    """The wrapper is generic: the plant models too (the bench side, f64 only; the VCU)."""
+    """The wrapper is generic: the plant models too (the bench side and the DVRRT, f64
+    only, the DVRRT's output `time` as `model_time`; the VCU in f32)."""
     path = _build(tmp_path, *key)
     assert validate_fmu(str(path)) == []
     bad, total = _mismatches(path, key[0], key[2])
