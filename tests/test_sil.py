@@ -35,6 +35,45 @@ def test_dlc_window_bit_for_bit(controller):
     assert facts["realtime_factor"] > 0.0
 
 
+class _Inst:
+    def __init__(self, name, model, precision="f64"):
+        self.name, self.model, self.precision = name, model, precision
+
+
+def test_pairs_only_where_the_schedule_allows():
+    """A later instance joins an earlier one of its model only when all it reads of the
+    sample is stepped before the earlier one."""
+    m, other = object(), object()
+    a, x, b = _Inst("a", m), _Inst("x", other), _Inst("b", m)
+    # b reads x, which runs between a and b: no pair
+    assert [u.label for u in harness.pair_units([a, x, b], {"a": set(), "x": set(), "b": {"x"}})] \
+        == ["a", "x", "b"]
+    # b reads only what runs before a: paired at a's place
+    w = _Inst("w", other)
+    units = harness.pair_units([w, a, x, b], {"w": set(), "a": {"w"}, "x": {"a"}, "b": {"w"}})
+    assert [u.label for u in units] == ["w", "a+b", "x"]
+    # reading the partner itself, or another precision, is never paired
+    assert len(harness.pair_units([a, b], {"a": set(), "b": {"a"}})) == 2
+    assert len(harness.pair_units([a, _Inst("b", m, "f32")], {"a": set(), "b": set()})) == 2
+    # a pair moves its second instance up: what reads it may pair behind it
+    c, d = _Inst("c", other), _Inst("d", other)
+    units = harness.pair_units([a, c, b, d], {"a": set(), "c": {"a"}, "b": set(), "d": {"b"}})
+    assert [u.label for u in units] == ["a+b", "c+d"]
+
+
+@pytest.mark.parametrize("precision", ["f64", "f32"])
+def test_pairs_give_the_bits_of_single_steps(precision):
+    """The sides stepped as pairs (vector lanes) and one by one: the same trace, bit for
+    bit (split-mu: the sides see different adhesion, so the lanes differ)."""
+    scenario = build_scenario("split-mu", CFG)
+    paired, facts = run_sil(scenario, "snpi-rbf", CFG, precision=precision, duration=6.0)
+    single, alone = run_sil(scenario, "snpi-rbf", CFG, precision=precision, duration=6.0,
+                            pairs=False)
+    assert facts["pairs"] and not alone["pairs"]
+    assert [c for c in sim.COLUMNS if not np.array_equal(_bits(paired[c]), _bits(single[c]))] == []
+    assert not np.array_equal(paired["omega_dyno_l"], paired["omega_dyno_r"])
+
+
 def test_second_build_is_reused():
     scenario = build_scenario("dlc", CFG)
     run_sil(scenario, "snpi-rbf", CFG, duration=0.01)
@@ -44,12 +83,18 @@ def test_second_build_is_reused():
 
 def test_the_harness_follows_the_schedule():
     ctrl = registry.get("snpi-rbf")
-    plan = harness.plan(ctrl, "f64", instance_params(ctrl, CFG, build_scenario("dlc", CFG)))
+    params = instance_params(ctrl, CFG, build_scenario("dlc", CFG))
+    plan = harness.plan(ctrl, "f64", params, pairs=False)
     assert [i.name for i in plan.instances] == [name for name, _m, _w in sim.SCHEDULE]
     assert [c for c, _e in plan.columns] == list(sim.COLUMNS)
     text = plan.c_text()
     order = [text.index(f"    step_{name}();") for name, _m, _w in sim.SCHEDULE]
     assert order == sorted(order)
+    paired = harness.plan(ctrl, "f64", params)
+    assert [u.label for u in paired.units if u.pair] == ["dm_l+dm_r", "ctrl_l+ctrl_r",
+                                                          "bench_l+bench_r"]
+    assert sorted(i.name for u in paired.units for i in u.instances) == sorted(
+        name for name, _m, _w in sim.SCHEDULE)
     f32 = harness.plan(ctrl, "f32", instance_params(ctrl, CFG, build_scenario("dlc", CFG)))
     ctrl_l = next(i for i in f32.instances if i.name == "ctrl_l")
     assert all(expr.startswith("(float32_t)") for _f, expr in ctrl_l.inputs)
@@ -122,7 +167,7 @@ def test_figure_envelope_keeps_every_extreme():
 
 def test_build_failure_exits_1(tmp_path, monkeypatch, capsys):
     import dynogen.sil.build as sil_build
-    monkeypatch.setattr(sil_build, "OPT", "-fno-such-option-for-the-test")
+    monkeypatch.setattr(sil_build, "SPEED_FLAGS", ("-fno-such-option-for-the-test",))
     out = tmp_path / "fail"
     assert main(["sil", "--scenario", "dlc", "--duration", "1", "--no-plots",
                  "--out", str(out)]) == 1

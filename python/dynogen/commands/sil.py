@@ -41,7 +41,10 @@ def register(sub) -> None:
                    help="pace the loop at the control rate (absolute deadlines on "
                         "CLOCK_MONOTONIC); sil.json reports step times and overruns")
     p.add_argument("--profile", action="store_true",
-                   help="also time each instance's step (sil.json ns_per_step_of)")
+                   help="also time each step, an instance or a pair (sil.json ns_per_step_of)")
+    p.add_argument("--no-pairs", action="store_true",
+                   help="step the two sides one by one instead of as vector pairs (the same "
+                        "bits, slower; for comparison)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
     mdf.add_format_argument(p)
     p.add_argument("--out", type=Path, required=True, help="output folder (replaced when complete)")
@@ -162,7 +165,8 @@ def _run(args, model, cfg, scenario, mode, progress, err, started, figures) -> i
     print(f"sil: {scenario.name} with {model.name} ({args.precision}) ...", file=sys.stderr,
           flush=True)
     try:
-        trace, facts = run_sil(scenario, model, cfg, args.precision, args.duration, mode, progress)
+        trace, facts = run_sil(scenario, model, cfg, args.precision, args.duration, mode, progress,
+                               pairs=not args.no_pairs)
     except PlanError as exc:
         err(f"the schedule cannot be built: {exc}")
         return 1

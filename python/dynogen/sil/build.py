@@ -8,13 +8,24 @@ its key, whether it was reused).
    where the key hashes the model's source modules, the code generator's own files, the
    configuration text and the versions: a model unchanged since the last run is not
    traced again, and a model edited since c_src/generated was committed still runs as
-   it is now (the run is compared with `dynogen simulate` of the same sources).
+   it is now (the run is compared with `dynogen simulate` of the same sources). The pair
+   steps of the models the plan steps as pairs (`codegen.lanes`) are generated beside
+   it, in the same way, into build/sil/gen/<prefix>-x2-<precision>-<key>/.
 2. The scheduler's text (`Plan.c_text()`), the hand-written helpers (c_src) and the
    generated C the plan links are compiled into one executable with
-   `codegen.compilers.BASE_FLAGS` plus the optimisation level, into build/sil/<key>/,
-   where the key hashes every text compiled, the compiler's version banner and the
-   flags. A second run with the same texts reuses it; builds are made in a temporary
-   folder renamed into place, so concurrent runs never see half a build.
+   `codegen.compilers.BASE_FLAGS` plus `SPEED_FLAGS`, into build/sil/<key>/, where the
+   key hashes every text compiled, the compiler's version banner, the flags and what
+   -march=native means on this machine (the compiler's predefined macros for it), so a
+   build folder shared between machines never hands one the other's instructions. A
+   second run with the same texts reuses it; builds are made in a temporary folder
+   renamed into place, so concurrent runs never see half a build.
+
+The compiler is clang when installed, else gcc (DYNOGEN_SIL_CC names another): on the
+bench loop clang -O3 -march=native runs about 10 % faster than gcc with the same flags
+(benchmarks/sil_bench.py). Neither the compiler nor the instruction set changes a bit of
+the result: FP_FLAGS forbid contraction and fast-math, and the generated C calls no libm,
+so every operation is one IEEE 754 operation whatever the instructions; test_sil checks
+the executable's trace against `dynogen simulate` bit for bit on the machine it runs on.
 DYNOGEN_SIL_BUILD_DIR moves the build root (default: build/sil in the repository).
 """
 from __future__ import annotations
@@ -33,8 +44,10 @@ from ..model import Model
 from ..verify.sources import C_SRC, HAND_WRITTEN, REPO
 from .harness import Plan
 
-OPT = "-O2"
-BUILD_VERSION = "1"
+#: optimisation for the host loop; the target's own instructions (bits unchanged, above)
+SPEED_FLAGS = ("-O3", "-march=native")
+LANES_HEADER = "dynogen_lanes.h"     # c_src: the pairs of codegen/lanes.py
+BUILD_VERSION = "2"
 
 
 class BuildError(RuntimeError):
@@ -52,7 +65,24 @@ def build_root() -> Path:
 
 def flags() -> tuple[str, ...]:
     from dynogen.codegen.compilers import BASE_FLAGS
-    return tuple(BASE_FLAGS) + (OPT,)
+    return tuple(BASE_FLAGS) + SPEED_FLAGS
+
+
+def default_compiler() -> str:
+    """DYNOGEN_SIL_CC, else clang when installed, else gcc."""
+    env = os.environ.get("DYNOGEN_SIL_CC")
+    if env:
+        return env
+    return "clang" if shutil.which("clang") else "gcc"
+
+
+def native_target(cc: str) -> str:
+    """What -march=native selects here: the compiler's predefined macros for it."""
+    proc = subprocess.run([shutil.which(cc) or cc, "-march=native", "-E", "-dM", "-x", "c",
+                           os.devnull], capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise BuildError(f"{cc} -march=native -E -dM failed:\n{proc.stderr}")
+    return "\n".join(sorted(proc.stdout.splitlines()))
 
 
 def _hash(parts) -> str:
@@ -81,16 +111,21 @@ def _place(tmp: Path, folder: Path) -> None:
             shutil.rmtree(tmp, ignore_errors=True)
 
 
-def generated_folder(model: Model, cfg, root: Path | None = None) -> tuple[Path, bool]:
-    """(folder of the model's generated C, reused?): generated when its key is new."""
+def _model_key(model: Model, cfg, extra=()) -> str:
+    """Hash of what a model's generated C depends on: its sources, the code generator's
+    files, the configuration text and the versions."""
     import casadi
-    root = Path(root) if root is not None else build_root()
     parts = [("version", __version__.encode()), ("casadi", casadi.__version__.encode()),
              ("config", cfg.source_text.encode()), ("model", model.name.encode())]
     parts += [(f"src:{name}", path.read_bytes()) for name, path in model.source_files()]
-    cg_root = _codegen_files()
-    parts += [(f"codegen:{p.name}:{i}", p.read_bytes()) for i, p in enumerate(cg_root)]
-    key = _hash(parts)[:16]
+    parts += [(f"codegen:{p.name}:{i}", p.read_bytes()) for i, p in enumerate(_codegen_files())]
+    return _hash(parts + list(extra))[:16]
+
+
+def generated_folder(model: Model, cfg, root: Path | None = None) -> tuple[Path, bool]:
+    """(folder of the model's generated C, reused?): generated when its key is new."""
+    root = Path(root) if root is not None else build_root()
+    key = _model_key(model, cfg)
     folder = root / "gen" / f"{model.c_prefix}-{key}"
     if (folder / "done.json").is_file():
         return folder, True
@@ -103,6 +138,29 @@ def generated_folder(model: Model, cfg, root: Path | None = None) -> tuple[Path,
         shutil.rmtree(tmp, ignore_errors=True)
         raise BuildError(f"code generation of {model.name} failed: {exc}") from exc
     generate.write_files(gen.files, tmp)
+    (tmp / "done.json").write_text(json.dumps({"model": model.name, "key": key}) + "\n")
+    _place(tmp, folder)
+    return folder, False
+
+
+def pair_folder(model: Model, precision: str, cfg, root: Path | None = None) -> tuple[Path, bool]:
+    """(folder of the model's pair step in `precision`, reused?), as `generated_folder`."""
+    root = Path(root) if root is not None else build_root()
+    key = _model_key(model, cfg, [("precision", precision.encode()),
+                                  ("lanes", (C_SRC / LANES_HEADER).read_bytes())])
+    folder = root / "gen" / f"{model.c_prefix}-x2-{precision}-{key}"
+    if (folder / "done.json").is_file():
+        return folder, True
+    from dynogen.codegen import lanes
+    (root / "gen").mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{model.c_prefix}-x2-{key}-", dir=root / "gen"))
+    try:
+        files = lanes.lanes_files(model, cfg, precision)
+    except Exception as exc:                       # the code generator's own errors
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise BuildError(f"pair step generation of {model.name} failed: {exc}") from exc
+    for name, text in files.items():
+        (tmp / name).write_text(text)
     (tmp / "done.json").write_text(json.dumps({"model": model.name, "key": key}) + "\n")
     _place(tmp, folder)
     return folder, False
@@ -126,10 +184,11 @@ def compiler_version(cc: str) -> str:
     return proc.stdout.splitlines()[0] if proc.stdout else cc
 
 
-def build(plan: Plan, cfg, cc: str = "gcc", root: Path | None = None,
+def build(plan: Plan, cfg, cc: str | None = None, root: Path | None = None,
           progress=None) -> Built:
     """Generate (or reuse) the models' C, then compile (or reuse) the executable."""
     from dynogen.codegen.generate import file_names
+    cc = cc or default_compiler()
     root = Path(root) if root is not None else build_root()
     texts: dict[str, bytes] = {}
     all_reused = True
@@ -146,12 +205,21 @@ def build(plan: Plan, cfg, cc: str = "gcc", root: Path | None = None,
             if not path.is_file():
                 raise BuildError(f"the code generator wrote no {name} for {model.name}")
             texts[name] = path.read_bytes()
-    for name in HAND_WRITTEN:
+    from dynogen.codegen.lanes import file_names as pair_names
+    for model, p in plan.pair_model_precisions():
+        folder, reused = pair_folder(model, p, cfg, root)
+        all_reused &= reused
+        if progress and not reused:
+            progress(f"generated the pair step of {model.name} ({p})")
+        for name in pair_names(model, p):
+            texts[name] = (folder / name).read_bytes()
+    for name in HAND_WRITTEN + (LANES_HEADER,):
         texts[name] = (C_SRC / name).read_bytes()
     texts["sil_main.c"] = plan.c_text().encode()
     version = compiler_version(cc)
     fl = flags()
     key = _hash(sorted(texts.items()) + [("cc", version.encode()), ("flags", " ".join(fl).encode()),
+                                          ("native", native_target(cc).encode()),
                                           ("build", BUILD_VERSION.encode())])
     folder = root / key[:16]
     exe = folder / "sil"
@@ -163,7 +231,7 @@ def build(plan: Plan, cfg, cc: str = "gcc", root: Path | None = None,
             pass
         return Built(exe, key, True, all_reused, version, fl)
     if progress:
-        progress(f"compiling the SIL executable ({cc} {' '.join(fl[-1:])}, key {key[:16]})")
+        progress(f"compiling the SIL executable ({cc} {' '.join(SPEED_FLAGS)}, key {key[:16]})")
     root.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{key[:16]}-", dir=root))
     try:

@@ -8,6 +8,11 @@ column of `COLUMN_SOURCES` the C expression that reads it; and `Plan.c_text()`, 
 text of templates/sil.c.j2. Nothing here names a signal: every name comes from
 simulate's tables and the models' declarations.
 
+Two instances of one model and precision are stepped as one pair (`Unit`, with the
+pair step of `codegen.lanes`) at the place of the first when the second's sources of
+the sample are all stepped before that place (`pair_units`): the sides of the bench.
+Each lane computes its instance's bits, so the trace is the same with or without pairs.
+
 Sources "inst.signal" read the instance's outputs of this sample (`O_<inst>.signal`),
 "inst.signal@prev" those of the previous sample (`P_<inst>.signal`, set after reset to
 the reset state's element of the same name, as simulate does), numbers are constants
@@ -71,23 +76,59 @@ class Instance:
 
 
 @dataclass
+class Unit:
+    """One call of the sample: an instance's step, or two instances' pair step."""
+    instances: list
+
+    @property
+    def pair(self) -> bool:
+        return len(self.instances) == 2
+
+    @property
+    def name(self) -> str:
+        return "_".join(i.name for i in self.instances)
+
+    @property
+    def label(self) -> str:
+        return "+".join(i.name for i in self.instances)
+
+
+@dataclass
 class Plan:
     instances: list
     columns: list                                    # (column name, C expression)
     n_params: int
+    units: list = field(default_factory=list)
 
     def template_context(self) -> dict:
         from dynogen.codegen.generate import file_names
+        from dynogen.codegen.lanes import file_names as pair_names
         headers = []
         for inst in self.instances:
             h = file_names(inst.model, inst.precision)[0]
             if h not in headers:
                 headers.append(h)
+        for model, p in self.pair_model_precisions():
+            headers.append(pair_names(model, p)[0])
+        units = [{"name": u.name, "label": u.label, "pair": u.pair,
+                  "names": [i.name for i in u.instances], "prefix": u.instances[0].prefix,
+                  "sfx": u.instances[0].sfx, "instances": [_view(i) for i in u.instances]}
+                 for u in self.units]
         return {"version": __version__, "instances": [_view(i) for i in self.instances],
-                "columns": self.columns, "n_params": self.n_params, "headers": headers}
+                "units": units, "columns": self.columns, "n_params": self.n_params,
+                "headers": headers}
 
     def c_text(self) -> str:
         return _environment().get_template("sil.c.j2").render(**self.template_context())
+
+    def pair_model_precisions(self) -> list[tuple[Model, str]]:
+        """(model, precision) of the pair steps the executable links, each once."""
+        out = []
+        for u in self.units:
+            key = (u.instances[0].model, u.instances[0].precision)
+            if u.pair and key not in out:
+                out.append(key)
+        return out
 
     def model_precisions(self) -> list[tuple[Model, str]]:
         """(model, precision) of the generated C the executable links, each once."""
@@ -123,9 +164,33 @@ def _convert(expr: str, have: str, want: str) -> str:
     return expr if have == want else f"({want})({expr})"
 
 
-def plan(controller: Model, precision: str, params: dict[str, dict]) -> Plan:
+def pair_units(instances: list, reads: dict[str, set[str]]) -> list[Unit]:
+    """The schedule's instances as step units: a later instance joins an earlier one of
+    the same model and precision when every instance whose outputs of the sample it
+    reads (`reads`) comes before the earlier one; otherwise each is stepped alone."""
+    place = {inst.name: k for k, inst in enumerate(instances)}   # where each is stepped
+    units: list[Unit] = []
+    placed: set[str] = set()
+    for k, a in enumerate(instances):
+        if a.name in placed:
+            continue
+        unit = Unit([a])
+        placed.add(a.name)
+        for b in instances[k + 1:]:
+            if (b.name not in placed and b.model is a.model and b.precision == a.precision
+                    and all(place[src] < k for src in reads[b.name])):
+                unit.instances.append(b)
+                placed.add(b.name)
+                place[b.name] = k
+                break
+        units.append(unit)
+    return units
+
+
+def plan(controller: Model, precision: str, params: dict[str, dict], pairs: bool = True) -> Plan:
     """The plan of a run: `params` maps every instance of `SCHEDULE` to its SI
-    parameters (`sim.plant_params`, the controller's `params_from_config`)."""
+    parameters (`sim.plant_params`, the controller's `params_from_config`); `pairs`:
+    step the sides as pairs (`pair_units`), else every instance alone."""
     if precision not in controller.precisions:
         raise PlanError(f"{controller.name} is not generated in {precision}")
     instances: dict[str, Instance] = {}
@@ -145,7 +210,9 @@ def plan(controller: Model, precision: str, params: dict[str, dict]) -> Plan:
         offset += len(lay.param_elements)
         instances[name] = inst
 
-    def source(src, stepped: set[str]) -> tuple[str, str]:
+    reads: dict[str, set[str]] = {name: set() for name in instances}
+
+    def source(src, stepped: set[str], reader: str | None = None) -> tuple[str, str]:
         """(C expression, C type) of a source."""
         inst, signal, previous = sim._source(src)
         if inst is None:
@@ -163,6 +230,8 @@ def plan(controller: Model, precision: str, params: dict[str, dict]) -> Plan:
             return f"P_{inst}.{signal}", ctype
         if inst not in stepped:
             raise PlanError(f"source {src!r}: {inst} is not stepped before its reader")
+        if reader is not None:
+            reads[reader].add(inst)
         return f"O_{inst}.{signal}", ctype
 
     stepped: set[str] = set()
@@ -176,11 +245,13 @@ def plan(controller: Model, precision: str, params: dict[str, dict]) -> Plan:
             if not isinstance(src, str):
                 inst.inputs.append((sig, _literal(src, inst.real)))
                 continue
-            expr, ctype = source(src, stepped)
+            expr, ctype = source(src, stepped, name)
             inst.inputs.append((sig, _convert(expr, ctype, inst.real)))
         stepped.add(name)
     columns = []
     for col in sim.COLUMNS:
         expr, ctype = source(sim.COLUMN_SOURCES[col], stepped)
         columns.append((col, _convert(expr, ctype, "float64_t")))
-    return Plan(list(instances.values()), columns, offset)
+    ordered = list(instances.values())
+    units = pair_units(ordered, reads) if pairs else [Unit([i]) for i in ordered]
+    return Plan(ordered, columns, offset, units)

@@ -25,19 +25,22 @@ def instance_params(controller: Model, cfg, scenario) -> dict[str, dict]:
 
 
 def run_sil(scenario, controller: str | Model, cfg, precision: str = "f64",
-            duration: float | None = None, mode: str = "run", progress=None):
-    """(trace, facts) of the scenario with the controller's generated C in the loop."""
+            duration: float | None = None, mode: str = "run", progress=None,
+            pairs: bool = True):
+    """(trace, facts) of the scenario with the controller's generated C in the loop;
+    `pairs`: the sides stepped as pairs (`harness.pair_units`; the same bits)."""
     model = registry.get(controller) if isinstance(controller, str) else controller
     ts = cfg.controller.sample_time
     n_steps = int(round((duration if duration is not None else scenario.duration) / ts))
     params = instance_params(model, cfg, scenario)
-    plan = harness.plan(model, precision, params)
+    plan = harness.plan(model, precision, params, pairs=pairs)
     built = sil_build.build(plan, cfg, progress=progress)
     if progress:
         progress(f"{'reusing' if built.reused else 'built'} {built.exe} "
                  f"({n_steps} samples of {ts:g} s, mode {mode})")
     trace, timing = sil_run.run(built.exe, plan, params, n_steps, ts, mode)
     facts = dict(timing, scenario=scenario.name, controller=model.name, precision=precision,
+                 pairs=[u.label for u in plan.units if u.pair],
                  build_key=built.key[:16], build_reused=built.reused, compiler=built.compiler,
                  flags=list(built.flags))
     return trace, facts
