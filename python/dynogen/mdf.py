@@ -9,7 +9,9 @@ model instance of the schedule, e.g. `T_cmd_l` is `ctrl_l.torque_cmd` of the run
 speed controller) and that source. Types: a uint32 output (the status word) is a uint32
 channel; the speed controller's real outputs of an f32 run are float32 channels (the
 trace holds them widened to float64, exactly); every other channel is float64. Nothing is
-rounded: reading the file back gives the trace's bits (`read_trace_mdf`).
+rounded: reading the file back gives the trace's bits (`read_trace_mdf`). The data are
+stored uncompressed: deflate (the compression MDF 4.10 has) halves the drive cycle's file
+but makes asammdf's channel-by-channel `get` 10-15 times slower.
 
 asammdf writes the save time into the file, so two files of the same run differ in those
 bytes: MDF4 outputs are not byte-reproducible (trace.csv is) and are never committed.
@@ -116,11 +118,9 @@ def read_trace_mdf(path) -> tuple[Trace, dict]:
     mod = asammdf()
     mdf = mod.MDF(str(path))
     try:
+        names = [c for c in COLUMNS if c != TIME]
         columns, meta = {}, {}
-        for column in COLUMNS:
-            if column == TIME:
-                continue
-            sig = mdf.get(column)
+        for column, sig in zip(names, mdf.select(names)):     # one pass over the data
             columns[column] = np.asarray(sig.samples)
             meta[column] = (sig.samples.dtype, sig.unit, sig.comment)
             if TIME not in columns:
