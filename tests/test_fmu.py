@@ -222,19 +222,23 @@ def test_refuses_other_step_sizes_and_late_parameters(built):
         shutil.rmtree(unzipped, ignore_errors=True)
 
 
-def test_source_fmu_compiled_by_fmpy_gives_the_same_bits(tmp_path):
-    """`fmpy compile` (CMake, the importer's own FMI headers) builds the sources alone."""
+@pytest.mark.parametrize("key, binary", [
+    (("snpi-rbf", "3", "f32"), "binaries/x86_64-linux/dynogen_ctrl_f32.so"),
+    (("pi", "2", "f64"), "binaries/linux64/dynogen_pi_f64.so")], ids=["fmi3-f32", "fmi2-f64"])
+def test_source_fmu_compiled_by_fmpy_gives_the_same_bits(tmp_path, key, binary):
+    """`fmpy compile` (CMake, the importer's own FMI headers) builds the sources alone:
+    from buildDescription.xml (FMI 3) or SourceFiles (FMI 2)."""
     assert shutil.which("cmake"), "cmake is needed by fmpy compile"
-    path = _build(tmp_path, "snpi-rbf", "3", "f32", "--sources-only")
+    path = _build(tmp_path, *key, "--sources-only")
     with zipfile.ZipFile(path) as zf:
         assert not [n for n in zf.namelist() if n.startswith("binaries/")]
-        assert "sources/buildDescription.xml" in zf.namelist()
+        assert ("sources/buildDescription.xml" in zf.namelist()) == (key[1] == "3")
     proc = subprocess.run([sys.executable, "-m", "fmpy.cli", "compile", str(path)],
                           capture_output=True, text=True, cwd=tmp_path)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     with zipfile.ZipFile(path) as zf:
-        assert "binaries/x86_64-linux/dynogen_ctrl_f32.so" in zf.namelist()
-    bad, total = _mismatches(path, "snpi-rbf", "f32")
+        assert binary in zf.namelist()
+    bad, total = _mismatches(path, key[0], key[2])
     assert total > 7 * 1000 and bad == 0
 
 
