@@ -7,10 +7,13 @@ import sys
 import pytest
 
 from dynogen import registry
+from dynogen.config import load_config
+from dynogen.scenarios.simulate import COLUMNS
 from dynogen.verify.testing import generated_sources, perturbed_copy
 
 PNG = b"\x89PNG\r\n\x1a\n"
 DEFAULT = registry.get(registry.DEFAULT)
+CFG = load_config()
 
 
 def _verify(*args, timeout=600):
@@ -64,6 +67,11 @@ def test_verify_json_has_every_figure(quick_run):
     for c in md["closed_loop"].values():
         assert c["f64"]["comparison"]["identical"]
         assert c["f32"]["targets_met"] and c["f32"]["paper_targets_met"]
+        # the scenario in the SIL executable: the Python run's bits, every column
+        assert c["sil"]["f64"]["comparison"]["identical"]
+        assert c["sil"]["f64"]["comparison"]["columns_compared"] == len(COLUMNS)
+        assert c["sil"]["f64"]["comparison"]["samples"] == round(c["duration_s"] / CFG.controller.sample_time)
+        assert c["sil"]["f32"]["targets_met"]
     assert "torque_cmd" in md["f32_vs_f64"]["signals"]
     assert md["ulp_histogram"]
     for name in ("open_loop_f64_0_ulp", "compiler_matrix_f32_same_bits", "fault_handling_f64",

@@ -19,6 +19,11 @@ closed-loop metrics must meet every target (`scenarios.metrics.targets_met`, the
 per-scenario target policy) that the f64 run meets (the SNPI-RBF meets all of the
 paper's; a baseline may miss some in f64 and f32 alike), and a window of each scenario
 is also compared bit for bit with the float32 Python reference in the loop.
+
+`sil_runs` runs the same scenario in the SIL executable (`dynogen.sil`: every model's
+generated C in one C loop, no Python): in f64 its trace must equal the Python run's
+bit for bit, and with the f32 controller it must meet every target the f64 Python run
+meets, as the f32 C in the Python loop must.
 """
 from __future__ import annotations
 
@@ -235,6 +240,44 @@ def c_runs(model, name: str, cfg, builds: dict[str, Build], precisions, duration
         cmp = compare_traces(tr_w, {k: v[:n] for k, v in tr.items()})
         out["f32"] = keep({"trace": tr, "metrics": m, "seconds": sec,
                            "window": dict(cmp, seconds=window)})
+    return out
+
+
+def sil_runs(model, name: str, cfg, precisions, duration: float, progress=None) -> dict:
+    """The scenario in the SIL executable, per precision of the controller: its trace's
+    digest and plotted columns, metrics, the loop's timing."""
+    from ..scenarios.definitions import build_scenario
+    from ..scenarios.metrics import compute_metrics
+    from ..sil.loop import run_sil
+
+    out: dict = {}
+    for p in precisions:
+        if progress:
+            progress(f"{model.name}: {name} ({duration:g} s) in the SIL executable, {p} controller")
+        t0 = time.perf_counter()
+        trace, facts = run_sil(build_scenario(name, cfg), model, cfg, p, duration)
+        seconds = time.perf_counter() - t0
+        metrics = compute_metrics(trace, cfg.controller.sample_time, name)
+        out[p] = reduce_run({"trace": dict(trace), "metrics": metrics, "seconds": seconds,
+                             "realtime_factor": facts["realtime_factor"]})
+    return out
+
+
+def sil_findings(name: str, sil: dict, py: dict | None) -> dict:
+    """The SIL runs of a scenario against the Python run: f64 bit for bit, f32 the
+    targets the f64 Python run meets."""
+    out: dict = {}
+    t64 = targets_met(name, py["metrics"]) if py is not None else None
+    if "f64" in sil and py is not None:
+        out["f64"] = {"comparison": _compare(py, sil["f64"]),
+                      "seconds": round(sil["f64"]["seconds"], 2),
+                      "realtime_factor": sil["f64"]["realtime_factor"]}
+    if "f32" in sil:
+        m = sil["f32"]["metrics"]
+        targets = targets_met(name, m)
+        met = same_targets(targets, t64) if t64 is not None else gated_targets_met(targets)
+        out["f32"] = {"targets_met": bool(met and m["finite"]), "metrics": _brief(m),
+                      "seconds": round(sil["f32"]["seconds"], 2)}
     return out
 
 

@@ -389,7 +389,10 @@ def _model_section(result, name: str, md: dict, figures: list[str]) -> list[str]
         L += [f"### {name}: closed loop", "",
               "f64: the model's C in the loop against its Python reference in the loop, every "
               "trace column bit for bit. f32: the C in the loop meets every gated target the f64 "
-              "run meets, and its first samples equal the float32 Python reference in the loop.", ""]
+              "run meets, and its first samples equal the float32 Python reference in the loop. "
+              "SIL: the scenario in the `dynogen sil` executable, every model's C generated "
+              "from the models as they are (not from --c-dir): f64 bit for bit against the "
+              "Python run, f32 the targets the f64 run meets.", ""]
     for sc, c in md.get("closed_loop", {}).items():
         L += [f"#### {name} {sc} ({c['duration_s']:g} s simulated)", ""]
         if c.get("f64"):
@@ -416,6 +419,17 @@ def _model_section(result, name: str, md: dict, figures: list[str]) -> list[str]
                 if t.get("note"):
                     notes.append(f"{'' if t['gated'] else 'not gated: '}{key}: {t['note']}")
             L += [""] + [f"- {n}" for n in notes]
+        sil = c.get("sil", {})
+        if sil.get("f64"):
+            cmp = sil["f64"]["comparison"]
+            L.append(f"- SIL executable (plant and controllers all generated C), f64, against the Python run: "
+                     + (f"**bit-identical**, {cmp['columns_compared']} columns x {cmp['samples']} samples"
+                        if cmp["identical"] else f"**DIFFERENT** (columns "
+                                                 f"{', '.join(cmp['mismatching_columns'][:8])})")
+                     + f"; loop {sil['f64']['realtime_factor']:.0f}x real time.")
+        if sil.get("f32"):
+            L.append("- SIL executable with the f32 controller: the targets the f64 run meets "
+                     + ("met." if sil["f32"]["targets_met"] else "**NOT met**."))
         L.append("")
 
     L += [f"### {name}: figures", ""]

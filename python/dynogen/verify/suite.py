@@ -20,7 +20,10 @@ Steps, per model:
    against the model's Python reference in the loop, every trace column bit for bit;
    f32 C in the loop: every target the f64 run meets, and a window bit for bit against
    the float32 reference in the loop. Full scenario lengths unless quick. The
-   closed-loop runs of all models go to one pool of worker processes (`jobs`).
+   closed-loop runs of all models go to one pool of worker processes (`jobs`). Then
+   each scenario in the SIL executable (`closedloop.sil_runs`: the plant models'
+   and the controller's generated C in one C loop): f64 bit for bit against the Python
+   run, f32 every target the f64 run meets.
 """
 from __future__ import annotations
 
@@ -325,6 +328,18 @@ def verify(cfg, models=None, precisions=("f64", "f32"), c_dir: Path | None = Non
                         result.checks[f"{key}_f32_targets"] = data["f32"]["targets_met"]
                         result.checks[f"{key}_f32_window_identical"] = \
                             data["f32"]["window_vs_float32_reference"]["identical"]
+                    sil = closedloop.sil_findings(name, closedloop.sil_runs(
+                        m, name, cfg, precs[m.name], durations[name],
+                        progress if progress.enabled else None), runs[("python", m.name, name)])
+                    data["sil"] = sil
+                    if "f64" in sil:
+                        ok = sil["f64"]["comparison"]["identical"]
+                        result.checks[f"{key}_sil_f64_identical"] = ok
+                        progress(f"{m.name}: {name} in the SIL executable, f64: "
+                                 + ("bit-identical to the Python run" if ok else
+                                    f"DIFFERENT columns {sil['f64']['comparison']['mismatching_columns']}"))
+                    if "f32" in sil:
+                        result.checks[f"{key}_sil_f32_targets"] = sil["f32"]["targets_met"]
                     del res, data
             runs.clear()
             timings["closed_loop_s"] = round(time.monotonic() - t0, 1)
