@@ -275,10 +275,13 @@ def test_calibrate_and_measure_the_running_firmware(xcp_image, capsys):
     idx = steps - 1
     mismatch = np.nonzero((got_reals != ref_reals[idx]).any(axis=1) | (got_status != ref_status[idx]))[0]
     assert mismatch.size == 0, f"{mismatch.size} steps differ from the reference, first step {steps[mismatch[0]]}"
-    # ... and the write mattered: without it the reference differs from the step after it
+    # ... and the write mattered: without it the outputs after it differ (at once, unless
+    # the step after the write is one the input guard or enable holds)
     unchanged, _ = reference(cfg, rows, int(steps[-1]), None)
     after = idx[steps >= switch]
-    assert (unchanged[after] != ref_reals[after]).any(axis=1)[0], "kp_max did not change the step after the write"
+    differs = (unchanged[after] != ref_reals[after]).any(axis=1)
+    assert differs.any(), "kp_max did not change the outputs"
+    first_effect = int(steps[steps >= switch][np.argmax(differs)])
 
     size = subprocess.run(["arm-none-eabi-size", *[str(p) for name in SLAVE_OBJECTS
                                                     for p in elf.parent.rglob(name)]],
@@ -293,6 +296,7 @@ def test_calibrate_and_measure_the_running_firmware(xcp_image, capsys):
         "daq": {"samples": int(len(steps)), "first_step": int(steps[0]), "last_step": int(steps[-1]),
                 "seconds_of_steps": round(span_s, 3), "lost": int((gaps - 1).sum())},
         "calibration": {"kp_max": [cfg.controller.kp_max, KP_MAX_NEW], "first_step_with_it": switch,
+                        "first_step_it_changed": first_effect,
                         "before": dict(zip(reals + ["status"], samples[k - 1][1:2 + len(reals)])),
                         "after": dict(zip(reals + ["status"], samples[k][1:2 + len(reals)])),
                         "after_without_the_write": dict(zip(
