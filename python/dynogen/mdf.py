@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import registry
+from . import __version__, registry
 from .scenarios.simulate import COLUMN_SOURCES, COLUMNS, CONTROLLER, SCHEDULE, Trace, write_trace_csv
 
 MDF_VERSION = "4.10"
@@ -98,9 +98,11 @@ def write_trace_mdf(trace: Trace, path, controller, precision: str = "f64",
         channels.append(mod.Signal(samples=samples, timestamps=time, name=column,
                                    unit=sig.unit, comment=comment))
     mdf = mod.MDF(version=MDF_VERSION)
+    text = title or f"dynogen trace, controller {ctrl.name} ({precision})"
     try:
-        mdf.append(channels, comment=title or f"dynogen trace, controller {ctrl.name} "
-                   f"({precision}), one sample per {_step(time):g} s", common_timebase=True)
+        mdf.header.comment = f"{text}; written by dynogen {__version__}"
+        mdf.append(channels, comment=f"{text}, one sample per {_step(time):g} s",
+                   common_timebase=True)
         path = Path(path)
         mdf.save(str(path), overwrite=True)
     finally:
