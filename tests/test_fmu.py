@@ -271,6 +271,29 @@ def test_bad_out_name_exits_2(tmp_path, capsys):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_configuration_gives_the_parameters(tmp_path):
+    """--config: the FMU's parameter start values and compiled defaults are that
+    configuration's (kp_initial 5 -> 7), and its outputs that configuration's reference."""
+    from dynogen.config import loader
+    text = (Path(loader.__file__).parent / "bench.toml").read_text()
+    old = 'kp_initial = { value = 5.0,'
+    assert old in text
+    toml = tmp_path / "bench.toml"
+    toml.write_text(text.replace(old, 'kp_initial = { value = 7.0,'))
+    path = tmp_path / "kp7.fmu"
+    assert main(["fmu", "--model", "snpi-rbf", "--config", str(toml), "--out", str(path)]) == 0
+    md = read_model_description(str(path))
+    assert {v.name: v for v in md.modelVariables}["kp_initial"].start in ("7.0", 7.0)
+    cfg = load_config(toml)
+    model = registry.get("snpi-rbf")
+    vs = _window(model)
+    ref = run_reference(model, vs, "f64", cfg=cfg)
+    res = simulate_fmu(str(path), start_time=0.0, stop_time=vs.n_steps * TS,
+                       output_interval=TS, input=_input_table(vs, "f64"))
+    assert res["kp"][1] == 7.0
+    assert np.array_equal(res["kp"][1:].view(np.uint64), ref.outputs["kp"].view(np.uint64))
+
+
 def test_same_inputs_same_bytes(tmp_path):
     a = _build(tmp_path / "a", "pi", "3", "f64")
     b = _build(tmp_path / "b", "pi", "3", "f64")
