@@ -65,8 +65,9 @@ def number(value: float) -> str:
 
 def method_name(unit: str) -> str:
     """COMPU_METHOD name of a unit: CM_ and the unit with * / ^ spelled out."""
-    spelled = unit.replace("*", "_").replace("/", "_per_").replace("^", "").replace(".", "_")
-    return "CM_" + (re.sub(r"[^A-Za-z0-9_]", "_", spelled) or "1")
+    spelled = unit.replace("*", "_").replace("/", "_per_").replace("^", "")
+    spelled = re.sub(r"_+", "_", re.sub(r"[^A-Za-z0-9_]", "_", spelled)).strip("_")
+    return "CM_" + (spelled or "1")
 
 
 def _describe(sig: Signal) -> str:
@@ -138,6 +139,10 @@ def describe(image: Image, cfg) -> dict:
         groups.setdefault("outputs", []).append("steps")
     units = sorted({s.unit for s in (*iface.params, *iface.state, *iface.inputs,
                                      *iface.outputs) if s.ctype == "real"})
+    names = [method_name(u) for u in units]
+    if len(set(names)) != len(names):
+        raise ValueError(f"model {model.name}: two units give the same COMPU_METHOD name "
+                         f"({', '.join(units)})")
     used = {o.method for o in (*characteristics, *measurements)}
     ts = params.get("ts")
     cycle, unit = xcp_slave.event_cycle(float(ts)) if ts is not None else (0, 0)

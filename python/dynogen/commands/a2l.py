@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import subprocess
 import sys
 from pathlib import Path
 
@@ -83,8 +84,11 @@ def run(args: argparse.Namespace) -> int:
             return 1 if stale else 0
         cfg = load_config(args.config)
         _, count = write_a2l(args.elf, args.out, cfg, image.model)
-    except A2lToolError as exc:
+    except (A2lToolError, subprocess.TimeoutExpired) as exc:
         print(f"dynogen a2l: {exc}", file=sys.stderr)
         return 1
+    except ValueError as exc:
+        print(f"dynogen a2l: {exc}", file=sys.stderr)
+        return 2
     print(f"{args.out}: ASAP2 1.71, {count} CHARACTERISTIC/MEASUREMENT objects")
     return 0
