@@ -38,7 +38,7 @@ def campaign(name, precision):
         m = MODELS[name]
         vs = model_vectors(m, 1.0 if name == DEFAULT.name else QUICK_SCALE)
         _CAMPAIGNS[(name, precision)] = coverage.campaign(model_build(m, instrument=True), vs,
-                                                          precision, params_of(m))
+                                                          precision, params_of(m), cfg=CFG)
     return _CAMPAIGNS[(name, precision)]
 
 
@@ -51,9 +51,12 @@ def campaigns():
 #: campaign must still run bit-identical, and the gap may not grow (open work of the
 #: DVRRT issue: per-scenario parameter sets, closed-loop vectors through Model.vectors,
 #: table padding proven dead for the given parameters)
-KNOWN_GAPS = {"dvrrt": ("the generic vectors are short random sequences from reset with "
-                        "the DLC's parameters; the tables' padding and other scenarios' "
-                        "branches are never reached", 560)}
+KNOWN_GAPS = {"dvrrt": ("the reset computes the driver's first command at t = 0 from the "
+                        "origin, so its decisions are constant for a parameter set (about "
+                        "170); in the step, atan's reduction ranges (slip angles beyond "
+                        "23.6 degrees), wheels off the ground, the locked-wheel slip clip and "
+                        "a few clamps are not reached by the drives (plant.dvrrt_exercise)",
+                        260)}
 COMPLETE = [pair for pair in PAIRS if pair[0] not in KNOWN_GAPS]
 
 

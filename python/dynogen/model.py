@@ -66,6 +66,11 @@ class Model:
                       runs in the scenarios in place of it; "model": open loop only
     vectors           optional (cfg, seed, scale) -> VectorSet: the model's own open-loop
                       vector set; without it a generic one is drawn from the input ranges
+    drive_parts       optional (cfg, seed, scale) -> [(label, rows)]: long input
+                      sequences added to the generic set (rows: inputs in declaration
+                      order), for a model whose decisions only a long run reaches
+    coverage_params   optional cfg -> [(name, description, params)]: parameter sets the
+                      decision-coverage campaign adds to the configured one
     precisions        the precisions the model is generated in
     title             short title for the generated files' @brief (default: doc)
     """
@@ -86,6 +91,8 @@ class Model:
     status_prefix: str = ""
     role: str = "model"
     vectors: Callable[..., Any] | None = None
+    drive_parts: Callable[..., Any] | None = None
+    coverage_params: Callable[[Any], list] | None = None
     precisions: tuple[str, ...] = ("f64", "f32")
     title: str = ""
 

@@ -42,7 +42,7 @@ import sys
 from .. import elementary
 from ..model import Model, StatusBit
 from ..signals import Signal
-from . import driver, dugoff, tables, theoretical_load, vehicle
+from . import driver, dugoff, dvrrt_exercise, tables, theoretical_load, vehicle
 from .driver import DriverState
 from .params import ParamView, plant_params, subset
 from .tables import AdhesionTable, PathTable, SpeedTable
@@ -271,4 +271,5 @@ MODEL = Model(
     params_from_config=params_from_config, initial_state=initial_state, step=step,
     traced_modules=(elementary, tables, dugoff, theoretical_load, vehicle, driver,
                     sys.modules[__name__]),
-    status_bits=(INPUT_FAULT,), precisions=("f64",), title="DVRRT real-time model")
+    status_bits=(INPUT_FAULT,), precisions=("f64",), title="DVRRT real-time model",
+    drive_parts=dvrrt_exercise.drive_parts, coverage_params=dvrrt_exercise.coverage_params)

@@ -212,11 +212,12 @@ def measure(build, vectors, precision: str, params: dict | None = None):
 
 
 def campaign(build, vectors, precision: str, params: dict, strict: bool = False,
-             progress=None, reference=None) -> Coverage:
+             progress=None, reference=None, cfg=None) -> Coverage:
     """Decision coverage of `vectors` over the parameter variants, summed; every run
     also compared with the Python reference (0 ULP; `reference`: the run with the
     configured parameters, if already made); never-taken ways checked against the
-    interval proof (`intervals.constant_conditions`)."""
+    interval proof (`intervals.constant_conditions`). The model's own parameter sets
+    (`Model.coverage_params`, given `cfg`) join the variants."""
     from . import intervals
     from .reference import compare_results, run_reference, step_labeler
 
@@ -225,7 +226,10 @@ def campaign(build, vectors, precision: str, params: dict, strict: bool = False,
     proofs = intervals.constant_conditions(text, precision, f"{model.c_prefix}_step_{precision}")
     total: Coverage | None = None
     runs = []
-    for i, (name, description, pv) in enumerate(parameter_variants(params)):
+    variants = parameter_variants(params)
+    if model.coverage_params is not None and cfg is not None:
+        variants += list(model.coverage_params(cfg))
+    for i, (name, description, pv) in enumerate(variants):
         if progress:
             progress(f"{model.name} {precision}: decision coverage, {name} parameters")
         cov, got = measure(build, vectors, precision, pv)

@@ -174,7 +174,7 @@ def _open_loop(model: Model, cfg, sources: Sources, precisions, quick: bool, str
         d["fault_handling"][p] = fb
         checks[f"fault_handling_{p}"] = fb["passed"]
         cov = coverage.campaign(instrumented, vectors, p, params, strict_coverage, progress,
-                                reference=references[p])
+                                reference=references[p], cfg=cfg)
         d["coverage"][p] = cov.as_dict()
         checks[f"decision_coverage_{p}"] = cov.passed
         checks[f"open_loop_{p}_parameter_variants_0_ulp"] = cov.runs_equal

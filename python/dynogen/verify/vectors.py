@@ -417,4 +417,7 @@ def generate_vectors(model: Model | None = None, cfg=None, seed: int = SEED,
     else:
         from .generic_vectors import generic_parts
         parts = generic_parts(model, cfg, seed, scale)
+        if model.drive_parts is not None:
+            parts += [(label, np.asarray(rows, dtype=np.float64))
+                      for label, rows in model.drive_parts(cfg, seed, scale)]
     return parts_to_vectors(names, parts, seed)
