@@ -27,7 +27,7 @@ python-deps: $(STAMP)
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --disable-pip-version-check --upgrade pip
-	$(PY) -m pip install -q --disable-pip-version-check -e '.[test,tools]'
+	$(PY) -m pip install -q --disable-pip-version-check -e '.[test,tools,campaign]'
 	touch $@
 
 # The main job on the shipped bench configuration: generate the C, prove it equal to the
