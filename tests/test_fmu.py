@@ -200,7 +200,8 @@ def test_parameters_are_set_before_initialisation(built, tmp_path):
 
 
 def test_refuses_other_step_sizes_and_late_parameters(built):
-    from fmpy.fmi3 import FMU3Slave
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi3 import FMU3Slave, fmi3Error
     path = built[("snpi-rbf", "3", "f64")]
     md = read_model_description(str(path))
     unzipped = fmpy.extract(str(path))
@@ -211,10 +212,16 @@ def test_refuses_other_step_sizes_and_late_parameters(built):
         fmu.enterInitializationMode()
         fmu.exitInitializationMode()
         vr = {v.name: v.valueReference for v in md.modelVariables}
-        with pytest.raises(Exception):
+        with pytest.raises(FMICallException) as exc:
             fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.7 * TS)
-        with pytest.raises(Exception):
+        assert exc.value.status == fmi3Error
+        with pytest.raises(FMICallException) as exc:
             fmu.setFloat64([vr["torque_max"]], [1.0])
+        assert exc.value.status == fmi3Error
+        with pytest.raises(FMICallException):
+            fmu.setFloat64([vr["torque_cmd"]], [1.0])          # an output
+        with pytest.raises(FMICallException):
+            fmu.getFloat64([len(md.modelVariables)])         # no such variable
         fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=3 * TS)
         fmu.terminate()
         fmu.freeInstance()
