@@ -5,8 +5,9 @@
 Per scenario, the whole scenario in the SIL executable (`dynogen.sil`: the loop's own
 clock, the best of --repeat runs, and the whole `run_sil` call including the process and
 the binary trace) against the first --sim-seconds of `dynogen simulate`'s loop (Python
-reference models; its rate does not depend on the length). Then one DLC run in the
-executable's profile mode: ns per step of each instance (each call timed with
+reference models; its rate does not depend on the length). Then the DLC with the sides
+stepped one by one (`--no-pairs`) against the vector pairs, and one DLC run in the
+executable's profile mode: ns per step of each instance or pair (each call timed with
 CLOCK_MONOTONIC, so each figure includes one clock read, about 20-30 ns). Figures are
 ratios within one run on one machine; no load control.
 """
@@ -53,6 +54,14 @@ def main() -> None:
         sil_rate = best["realtime_factor"]
         print(f"{name:<12} {best['simulated_s']:6.1f} {sil_rate:14.0f} {best['ns_per_step']:10.0f} "
               f"{best['simulated_s'] / call_best:14.0f} {sim_rate:14.2f} {sil_rate / sim_rate:13.0f}")
+    dlc = build_scenario("dlc", cfg)
+    run_sil(dlc, ctrl, cfg, duration=0.01, pairs=False)
+    ns = {True: [], False: []}
+    for _ in range(args.repeat):            # interleaved, so both see the same load
+        for pairs in (True, False):
+            ns[pairs].append(run_sil(dlc, ctrl, cfg, pairs=pairs)[1]["ns_per_step"])
+    print(f"\ndlc, best of {args.repeat}: sides as vector pairs {min(ns[True]):.0f} ns per sample, "
+          f"one by one {min(ns[False]):.0f} ns ({min(ns[False]) / min(ns[True]):.2f}x)")
     per = None
     for _ in range(args.repeat):            # per instance the best of the runs
         _trace, facts = run_sil(build_scenario("dlc", cfg), ctrl, cfg, mode="profile")

@@ -280,11 +280,15 @@ static inline float32_t dynogen_sqrt_inline_f32(float32_t x)
  * real `c ? a : b` with a fixed operand order (no arithmetic, so -0.0 stays -0.0).
  */
 
+/* The real selects below are left out where a host build brings its own of the same
+ * value (DYNOGEN_REAL_SELECTS_DEFINED: `dynogen sil`'s dynogen_sil_selects.h). */
+#ifndef DYNOGEN_REAL_SELECTS_DEFINED
 /* select c ? a : b (the model's where / if_else) */
 static inline float64_t dynogen_sel_f64(bool c, float64_t a, float64_t b)
 {
     return c ? a : b;
 }
+#endif
 
 /* select c ? a : b of unsigned integers (status bits) */
 static inline uint32_t dynogen_selu_f64(bool c, uint32_t a, uint32_t b)
@@ -316,11 +320,13 @@ static inline bool dynogen_not_f64(bool a)
     return !a;
 }
 
+#ifndef DYNOGEN_REAL_SELECTS_DEFINED
 /* select c ? a : b (the model's where / if_else) */
 static inline float32_t dynogen_sel_f32(bool c, float32_t a, float32_t b)
 {
     return c ? a : b;
 }
+#endif
 
 /* select c ? a : b of unsigned integers (status bits) */
 static inline uint32_t dynogen_selu_f32(bool c, uint32_t a, uint32_t b)

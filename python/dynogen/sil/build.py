@@ -20,7 +20,8 @@ its key, whether it was reused).
    second run with the same texts reuses it; builds are made in a temporary folder
    renamed into place, so concurrent runs never see half a build.
 
-The compiler is clang when installed, else gcc (DYNOGEN_SIL_CC names another): on the
+The scalar steps' selects are compiled as branches (c_src/dynogen_sil_selects.h, forced
+in with -include: the same values; it says why). The compiler is clang when installed, else gcc (DYNOGEN_SIL_CC names another): on the
 bench loop clang -O3 -march=native runs about 10 % faster than gcc with the same flags
 (benchmarks/sil_bench.py). Neither the compiler nor the instruction set changes a bit of
 the result: FP_FLAGS forbid contraction and fast-math, and the generated C calls no libm,
@@ -46,7 +47,11 @@ from .harness import Plan
 
 #: optimisation for the host loop; the target's own instructions (bits unchanged, above)
 SPEED_FLAGS = ("-O3", "-march=native")
-LANES_HEADER = "dynogen_lanes.h"     # c_src: the pairs of codegen/lanes.py
+LANES_HEADER = "dynogen_lanes.h"            # c_src: the pairs of codegen/lanes.py
+SELECTS_HEADER = "dynogen_sil_selects.h"    # c_src: the scalar selects as branches
+#: POSIX clocks and madvise for the scheduler (set before any header, the forced one
+#: included), and the scalar selects as branches in every file
+HOST_FLAGS = ("-D_POSIX_C_SOURCE=200112L", "-D_DEFAULT_SOURCE", "-include", SELECTS_HEADER)
 BUILD_VERSION = "2"
 
 
@@ -65,7 +70,7 @@ def build_root() -> Path:
 
 def flags() -> tuple[str, ...]:
     from dynogen.codegen.compilers import BASE_FLAGS
-    return tuple(BASE_FLAGS) + SPEED_FLAGS
+    return tuple(BASE_FLAGS) + HOST_FLAGS + SPEED_FLAGS
 
 
 def default_compiler() -> str:
@@ -213,7 +218,7 @@ def build(plan: Plan, cfg, cc: str | None = None, root: Path | None = None,
             progress(f"generated the pair step of {model.name} ({p})")
         for name in pair_names(model, p):
             texts[name] = (folder / name).read_bytes()
-    for name in HAND_WRITTEN + (LANES_HEADER,):
+    for name in HAND_WRITTEN + (LANES_HEADER, SELECTS_HEADER):
         texts[name] = (C_SRC / name).read_bytes()
     texts["sil_main.c"] = plan.c_text().encode()
     version = compiler_version(cc)
