@@ -74,6 +74,14 @@ def test_pairs_give_the_bits_of_single_steps(precision):
     assert not np.array_equal(paired["omega_dyno_l"], paired["omega_dyno_r"])
 
 
+def test_a_run_shorter_than_the_start_up_transient_has_metrics(tmp_path):
+    """The metrics leave out the first 0.5 s; a run no longer than that counts every sample."""
+    out = tmp_path / "short"
+    assert main(["sil", "--scenario", "dlc", "--duration", "0.3", "--no-plots", "--out", str(out)]) == 0
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["speed_error_max_pct"] >= 0.0 and math.isfinite(m["load_error_rms_nm"])
+
+
 def test_second_build_is_reused():
     scenario = build_scenario("dlc", CFG)
     run_sil(scenario, "snpi-rbf", CFG, duration=0.01)

@@ -115,8 +115,11 @@ def _work_kwh(torque: np.ndarray, speed: np.ndarray, dt: float) -> float:
 
 
 def side_metrics(trace: Trace, side: str, dt: float, settle: float = 0.5) -> dict:
-    """Metrics of one side; the first `settle` seconds (start-up transient) are excluded."""
+    """Metrics of one side; the first `settle` seconds (start-up transient) are excluded,
+    unless the run is not longer than that: then every sample counts."""
     keep = trace["t"] >= settle
+    if not keep.any():
+        keep = np.ones_like(keep)
     ref = trace[f"omega_ref_{side}"][keep]
     dm = trace[f"omega_dm_{side}"][keep]
     shaft = trace[f"T_shaft_{side}"][keep]
