@@ -127,48 +127,44 @@ def _model_key(model: Model, cfg, extra=()) -> str:
     return _hash(parts + list(extra))[:16]
 
 
-def generated_folder(model: Model, cfg, root: Path | None = None) -> tuple[Path, bool]:
-    """(folder of the model's generated C, reused?): generated when its key is new."""
+def _generated(model: Model, root: Path | None, name: str, key: str, make, what: str
+               ) -> tuple[Path, bool]:
+    """(folder build/sil/gen/<name>, reused?): `make()` -> {file: text} written into it
+    when it is not there yet (in a temporary folder renamed into place)."""
     root = Path(root) if root is not None else build_root()
-    key = _model_key(model, cfg)
-    folder = root / "gen" / f"{model.c_prefix}-{key}"
+    folder = root / "gen" / name
     if (folder / "done.json").is_file():
         return folder, True
-    from dynogen.codegen import generate
     (root / "gen").mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{model.c_prefix}-{key}-", dir=root / "gen"))
+    tmp = Path(tempfile.mkdtemp(prefix=f".{name}-", dir=root / "gen"))
     try:
-        gen = generate.generate(cfg, (model,), model.precisions)
+        files = make()
     except Exception as exc:                       # the code generator's own errors
         shutil.rmtree(tmp, ignore_errors=True)
-        raise BuildError(f"code generation of {model.name} failed: {exc}") from exc
-    generate.write_files(gen.files, tmp)
+        raise BuildError(f"{what} of {model.name} failed: {exc}") from exc
+    for file, text in files.items():
+        (tmp / file).write_text(text, encoding="utf-8")
     (tmp / "done.json").write_text(json.dumps({"model": model.name, "key": key}) + "\n")
     _place(tmp, folder)
     return folder, False
+
+
+def generated_folder(model: Model, cfg, root: Path | None = None) -> tuple[Path, bool]:
+    """(folder of the model's generated C, reused?): generated when its key is new."""
+    from dynogen.codegen import generate
+    key = _model_key(model, cfg)
+    return _generated(model, root, f"{model.c_prefix}-{key}", key,
+                      lambda: generate.generate(cfg, (model,), model.precisions).files,
+                      "code generation")
 
 
 def pair_folder(model: Model, precision: str, cfg, root: Path | None = None) -> tuple[Path, bool]:
     """(folder of the model's pair step in `precision`, reused?), as `generated_folder`."""
-    root = Path(root) if root is not None else build_root()
+    from dynogen.codegen import lanes
     key = _model_key(model, cfg, [("precision", precision.encode()),
                                   ("lanes", (C_SRC / LANES_HEADER).read_bytes())])
-    folder = root / "gen" / f"{model.c_prefix}-x2-{precision}-{key}"
-    if (folder / "done.json").is_file():
-        return folder, True
-    from dynogen.codegen import lanes
-    (root / "gen").mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{model.c_prefix}-x2-{key}-", dir=root / "gen"))
-    try:
-        files = lanes.lanes_files(model, cfg, precision)
-    except Exception as exc:                       # the code generator's own errors
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise BuildError(f"pair step generation of {model.name} failed: {exc}") from exc
-    for name, text in files.items():
-        (tmp / name).write_text(text)
-    (tmp / "done.json").write_text(json.dumps({"model": model.name, "key": key}) + "\n")
-    _place(tmp, folder)
-    return folder, False
+    return _generated(model, root, f"{model.c_prefix}-x2-{precision}-{key}", key,
+                      lambda: lanes.lanes_files(model, cfg, precision), "pair step generation")
 
 
 @dataclass(frozen=True)
