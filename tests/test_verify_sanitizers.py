@@ -1,6 +1,6 @@
 """ASan + UBSan (with float-divide-by-zero and float-cast-overflow) over every model's
 vector set (the default model's whole set with gcc and clang, the others their reduced
-set with gcc)."""
+set with clang)."""
 import re
 
 import pytest
@@ -21,10 +21,11 @@ def vectors():
     return model_vectors(DEFAULT)
 
 
-#: the default model with gcc and clang; the others with gcc (as `dynogen verify --quick`;
-#: the full run takes both compilers for every model)
+#: the default model with gcc and clang; the others with clang (`dynogen verify --quick`
+#: takes gcc, the full run both compilers for every model; clang builds the DVRRT's
+#: sanitized 3 600-line step in about 3 s, gcc in about 17)
 RUNS = [(m.name, p, cc) for m in registry.models() for p in m.precisions
-        for cc in (("gcc", "clang") if m.name == DEFAULT.name else ("gcc",))]
+        for cc in (("gcc", "clang") if m.name == DEFAULT.name else ("clang",))]
 
 
 @pytest.mark.parametrize("name, precision, cc", RUNS)
