@@ -101,6 +101,13 @@ def firmware_dir() -> Path:
     return repo_root() / "firmware_stub"
 
 
+def firmware_build_root() -> Path:
+    """Where images are built: DYNOGEN_FIRMWARE_BUILD_DIR, else firmware_stub/build (the
+    test suite builds into a temporary folder, so a run leaves no image in the tree)."""
+    env = os.environ.get("DYNOGEN_FIRMWARE_BUILD_DIR")
+    return Path(env) if env else firmware_dir() / "build"
+
+
 def resolve_model(model: Model | str | None) -> Model:
     """A Model from a Model, a registered name, or None (the registry's default);
     registry.UnknownModel names the registered ones."""
@@ -252,7 +259,7 @@ def build_image(target: str, precision: str, variant: str, build_root: Path | No
     c_src0, gen0 = default_c_dirs()
     c_src = Path(c_src or c_src0).resolve()
     gen_dir = Path(gen_dir or gen0).resolve()
-    build_root = Path(build_root or firmware_dir() / "build").resolve()
+    build_root = Path(build_root or firmware_build_root()).resolve()
     for f in [gen_dir / name for name in model_sources(model, precision)] + [
             c_src / "dynogen_math.c", c_src / "dynogen_types.h"]:
         if not f.is_file():
@@ -277,7 +284,7 @@ def build_image(target: str, precision: str, variant: str, build_root: Path | No
 
 def build_plugin(build_root: Path | None = None) -> Path:
     """Build the instruction-count plugin (host shared object)."""
-    build_root = Path(build_root or firmware_dir() / "build").resolve()
+    build_root = Path(build_root or firmware_build_root()).resolve()
     cmd = ["make", "--no-print-directory", "-C", str(firmware_dir()), "plugin",
            f"BUILD={build_root}"]
     r = subprocess.run(cmd, capture_output=True, text=True)
