@@ -13,7 +13,7 @@ from . import __version__
 from .config import ConfigError
 from .registry import RegistryError
 
-COMMANDS = ("models", "simulate", "codegen", "verify", "pil", "sil", "fmu", "a2l")
+COMMANDS = ("models", "simulate", "codegen", "verify", "pil", "sil", "fmu", "a2l", "campaign")
 
 
 def build_parser() -> argparse.ArgumentParser:
