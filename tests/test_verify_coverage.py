@@ -54,9 +54,9 @@ def campaigns():
 KNOWN_GAPS = {"dvrrt": ("the reset computes the driver's first command at t = 0 from the "
                         "origin, so its decisions are constant for a parameter set (about "
                         "170); in the step, atan's reduction ranges (slip angles beyond "
-                        "23.6 degrees), wheels off the ground, the locked-wheel slip clip and "
-                        "a few clamps are not reached by the drives (plant.dvrrt_exercise)",
-                        260)}
+                        "23.6 degrees), sincos's far quadrants and a few clamps are not "
+                        "reached by the drives (plant.dvrrt_exercise)",
+                        240)}
 COMPLETE = [pair for pair in PAIRS if pair[0] not in KNOWN_GAPS]
 
 

@@ -15,7 +15,9 @@ random sequences from reset) reaches few of them. This module gives the model
   (the generated C takes the tables as parameters, so the same code runs them): speed
   breakpoints every 0.1 s, once and repeating, lane changes every 6 m, adhesion strips
   every 8 m on each side, starting at 15 m/s (the scenarios' own tables use fewer
-  entries; they add no decision these do not reach).
+  entries; they add no decision these do not reach); and an extreme vehicle (wide lane
+  changes at walking pace, a large steering limit, a tall load transfer, a tight slip
+  limit) for the tyres' and clamps' far branches.
 
 The steady drive has a fixed length (it must last long enough to pass every table
 entry); `scale` shortens the others, to 2000 samples at least.
@@ -35,6 +37,13 @@ LANE_OFFSET = 0.5         # m, the transitions' lateral step (the driver follows
 STRIP_SPACING = 8.0       # m between the adhesion strips of one side
 STRIP_LENGTH = 4.0        # m of each strip
 DRIVE_SPEED = 15.0        # m/s at reset: the drives pass every entry within DRIVE_SAMPLES
+#: the extreme vehicle: wide lane changes at walking pace steer the front wheels to large
+#: slip angles, a tall load transfer lifts wheels, a tight slip limit is reached braking
+EXTREME_LANE_OFFSET = 4.0
+EXTREME_SPEED = 3.0
+EXTREME_STEERING = 1.3
+EXTREME_TRANSFER = 20.0
+EXTREME_SLIP_LIMIT = 0.05
 
 
 def drive_parts(cfg, seed: int, scale: float) -> list[tuple[str, np.ndarray]]:
@@ -62,7 +71,7 @@ def drive_parts(cfg, seed: int, scale: float) -> list[tuple[str, np.ndarray]]:
     return parts
 
 
-def full_tables(params: dict, periodic: bool) -> dict:
+def full_tables(params: dict, periodic: bool, lane_offset: float = LANE_OFFSET) -> dict:
     """`params` with tables that use every entry of their capacity within a drive."""
     n_speed = len(params["speed_t"])
     times = [SPEED_STEP * (i + 1) for i in range(n_speed)]
@@ -73,7 +82,7 @@ def full_tables(params: dict, periodic: bool) -> dict:
     transitions, y = [], 0.0
     for i in range(n_path):
         x0 = 5.0 + LANE_SPACING * i
-        y1 = LANE_OFFSET if i % 2 == 0 else 0.0
+        y1 = lane_offset if i % 2 == 0 else 0.0
         transitions.append((x0, x0 + LANE_LENGTH, y, y1))
         y = y1
     path = tables.path_table(transitions, 0.0, capacity=n_path)
@@ -96,5 +105,12 @@ def coverage_params(cfg) -> list[tuple[str, str, dict]]:
             full_tables(base, periodic=False)),
            ("every table entry, repeating speed profile",
             "the same tables, the speed profile periodic with a phase",
-            full_tables(base, periodic=True))]
+            full_tables(base, periodic=True)),
+           ("extreme vehicle", f"the full tables with {EXTREME_LANE_OFFSET:g} m lane changes "
+            f"at {EXTREME_SPEED:g} m/s, steering limit {EXTREME_STEERING:g} rad, load transfer "
+            f"x{EXTREME_TRANSFER:g} (wheels lift), slip ratio limit {EXTREME_SLIP_LIMIT:g}",
+            dict(full_tables(base, periodic=False, lane_offset=EXTREME_LANE_OFFSET),
+                 vx0=EXTREME_SPEED, steering_angle_max=EXTREME_STEERING,
+                 kx=EXTREME_TRANSFER * base["kx"], ky_f=EXTREME_TRANSFER * base["ky_f"],
+                 ky_r=EXTREME_TRANSFER * base["ky_r"], slip_ratio_limit=EXTREME_SLIP_LIMIT))]
     return out
