@@ -104,9 +104,8 @@ def _run_todo(camp, store, todo, done, workers, scheduler, log, stream, failed0)
             log(f"scheduler {scheduler}: {n_workers} workers")
         else:
             n_workers = workers or default_workers()
-            dash = ":0" if importlib.util.find_spec("bokeh") else None
             cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                                   host="127.0.0.1", dashboard_address=dash,
+                                   host="127.0.0.1", dashboard_address=":0",
                                    silence_logs=logging.ERROR)
             client = Client(cluster)
             log(f"LocalCluster: {n_workers} worker processes at {cluster.scheduler_address}")
@@ -131,6 +130,7 @@ def _run_todo(camp, store, todo, done, workers, scheduler, log, stream, failed0)
                                  data_f[cs.controller], build_each, key=f"case-{camp.digest[:10]}-{i}",
                                  pure=False)
 
+        t_submit = time.perf_counter()
         first = [submit(i) for _, i in zip(range(window), queue)]
         pending = as_completed(first, with_results=True, raise_errors=False)
         last_flush = time.perf_counter()
@@ -153,6 +153,8 @@ def _run_todo(camp, store, todo, done, workers, scheduler, log, stream, failed0)
                 last_flush = time.perf_counter()
         store.write_batch(buffer)
         buffer = []
+        result["cases_s"] = time.perf_counter() - t_submit
+        result["workers"] = n_workers
         prog.finish()
     except (_Stop, KeyboardInterrupt) as exc:
         store.write_batch(buffer)
