@@ -145,6 +145,19 @@ def write_report(folder: Path) -> Path:
                     "n/a" if not math.isfinite(v) else f"{v:+.2f}" for v in mat[i]) + " |")
             sens[(sc, ctl)] = mat
             lines.append("")
+    if len(keys) > 1:
+        first = [r for r in rows if (r["scenario"], r["controller"]) == groups[0]]
+        lines += ["### Between the varied values", "",
+                  f"Over the cases of {groups[0][0]}, {groups[0][1]} ({len(first)}): a large "
+                  "value means two values moved together, so the sensitivities above cannot "
+                  "tell them apart.", "", "| | " + " | ".join(keys) + " |",
+                  "|---|" + "---|" * len(keys)]
+        for a in keys:
+            xa = [_num(r["values"].get(a)) for r in first]
+            lines.append(f"| {a} | " + " | ".join(
+                "n/a" if not math.isfinite(v := spearman(xa, [_num(r["values"].get(b)) for r in first]))
+                else f"{v:+.2f}" for b in keys) + " |")
+        lines.append("")
     errors = [r for r in rows if r.get("error")]
     lines += ["## Cases with an error", ""]
     if errors:

@@ -102,7 +102,7 @@ def _rerun(args: argparse.Namespace) -> int:
             f"{k} {v:.4g}" for k, v in row["metrics"].items()))
         print(f"rerun: trace sha256 {row['trace_sha256']}")
     print(f"results written to {args.out}")
-    return 0
+    return 1 if row["error"] else 0
 
 
 def _report(args: argparse.Namespace) -> int:
