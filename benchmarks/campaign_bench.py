@@ -1,12 +1,13 @@
 """Campaigns on Dask: cases per second with 1 and 2 workers, overhead per case, a
 100 000-case estimate.
 
-    python benchmarks/campaign_bench.py [--cases 96] [--duration 10] [--noop 400]
+    python benchmarks/campaign_bench.py [--cases 96] [--duration 10] [--noop 400] [--per-task 8]
 
 A campaign of --cases DLC cases (SNPI-RBF and PI, random mass, adhesion, initial Kp and
 encoder resolution, --duration simulated seconds each) is run into a fresh folder on a
-LocalCluster of 1 and of 2 worker processes (cluster start-up and the executables'
-lookup excluded: from the first submission to the last row written). Against it:
+LocalCluster of 1 and of 2 worker processes, and of 2 with --per-task cases a task
+(cluster start-up and the executables' lookup excluded: from the first submission to
+the last row written). Against it:
 - a bare SIL run of one such case in this process (`dynogen.sil.loop.run_sil`: plan, the
   cached build's lookup, the executable, the trace read back) and the executable alone
   (`dynogen.sil.run.run`), and the `dynogen sil --no-plots` command end to end;
@@ -14,7 +15,7 @@ lookup excluded: from the first submission to the last row written). Against it:
   submissions, on 1 and on 2 workers.
 The 100 000-case estimate on 100 workers: the cases' work spread over the workers, or
 the scheduler's serial cost per task, whichever is larger, plus start-up:
-    wall = max(N c / W, N s) + start,
+    wall = max(N c / W, N s / K) + start, K cases a task (1 and 10),
 c the case's cost on a worker (the 1-worker campaign's wall per case), s the no-op
 task's cost on 2 workers (the scheduler and the client per task; a bound: one
 scheduler serves all workers). Finally one case is run by `run_sil` from its own
@@ -75,6 +76,7 @@ def main() -> int:
     ap.add_argument("--cases", type=int, default=96)
     ap.add_argument("--duration", type=float, default=10.0)
     ap.add_argument("--noop", type=int, default=400)
+    ap.add_argument("--per-task", type=int, default=8, help="cases per task of the third run")
     ap.add_argument("--no-rebuild-check", action="store_true",
                     help="skip the run of one case from its own configuration's build")
     args = ap.parse_args()
@@ -116,23 +118,27 @@ def main() -> int:
     sil_cmd = time.perf_counter() - t0
 
     results = {}
-    for w in (1, 2):
-        out = tmp / f"w{w}"
-        s = run_campaign(camp, out, workers=w, log=lambda m: None, stream=open("/dev/null", "w"))
+    for w, k in ((1, 1), (2, 1), (2, args.per_task)):
+        out = tmp / f"w{w}-k{k}"
+        s = run_campaign(camp, out, workers=w, log=lambda m: None, stream=open("/dev/null", "w"),
+                         per_task=k)
         rows = Store(out).finished()
-        results[w] = (s, rows)
+        results[(w, k)] = (s, rows)
     tables = [[{k: v for k, v in r.items() if k not in ("run_s", "loop_s", "worker")}
-               for _i, r in sorted(results[w][1].items())] for w in (1, 2)]
-    rate = {w: n / results[w][0]["cases_s"] for w in (1, 2)}
-    run_s = [r["run_s"] for r in results[1][1].values()]
-    per_case_1 = results[1][0]["cases_s"] / n
+               for _i, r in sorted(res[1].items())] for res in results.values()]
+    rate = {key: n / res[0]["cases_s"] for key, res in results.items()}
+    run_s = [r["run_s"] for r in results[(1, 1)][1].values()]
+    per_case_1 = results[(1, 1)][0]["cases_s"] / n
     noop = {w: noop_cost(w, args.noop) for w in (1, 2)}
 
-    print(f"campaign of {n} DLC cases of {args.duration:g} s (snpi-rbf and pi), "
-          f"{len(tables[0])} rows; same table from 1 and 2 workers: {tables[0] == tables[1]}")
-    print(f"  1 worker : {rate[1]:.2f} cases/s ({results[1][0]['cases_s']:.1f} s)")
-    print(f"  2 workers: {rate[2]:.2f} cases/s ({results[2][0]['cases_s']:.1f} s); "
-          f"scaling {rate[2] / rate[1]:.2f}x")
+    k = args.per_task
+    print(f"campaign of {n} DLC cases of {args.duration:g} s (snpi-rbf and pi); the same table "
+          f"from every run: {all(t == tables[0] for t in tables)}")
+    print(f"  1 worker : {rate[(1, 1)]:.2f} cases/s ({results[(1, 1)][0]['cases_s']:.1f} s)")
+    print(f"  2 workers: {rate[(2, 1)]:.2f} cases/s ({results[(2, 1)][0]['cases_s']:.1f} s); "
+          f"scaling {rate[(2, 1)] / rate[(1, 1)]:.2f}x")
+    print(f"  2 workers, {k} cases a task: {rate[(2, k)]:.2f} cases/s; scaling against 1 worker "
+          f"{rate[(2, k)] / rate[(1, 1)]:.2f}x")
     print(f"per case: bare run_sil {statistics.median(bare):.3f} s (median of 5), the executable "
           f"alone {statistics.median(exe_only):.3f} s, `dynogen sil --no-plots` {sil_cmd:.2f} s; "
           f"the case on its worker (run_s) median {statistics.median(run_s):.3f} s; "
@@ -142,12 +148,13 @@ def main() -> int:
     print(f"Dask no-op task: {1e3 * noop[1]:.2f} ms on 1 worker, {1e3 * noop[2]:.2f} ms on 2 workers")
     big, workers, start = 100_000, 100, 10.0
     c = per_case_1
-    est = max(big * c / workers, big * noop[2]) + start
-    print(f"estimate, {big} cases on {workers} workers: max({big} x {c:.3f} s / {workers}, "
-          f"{big} x {noop[2] * 1e3:.2f} ms) + {start:.0f} s start = {est:.0f} s "
-          f"({est / 60:.1f} min)")
+    for kk in (1, 10):
+        est = max(big * c / workers, big * noop[2] / kk) + start
+        print(f"estimate, {big} cases on {workers} workers, {kk} cases a task: "
+              f"max({big} x {c:.3f} s / {workers}, {big} / {kk} x {noop[2] * 1e3:.2f} ms) + "
+              f"{start:.0f} s start = {est:.0f} s ({est / 60:.1f} min)")
     if not args.no_rebuild_check:
-        row = results[1][1][0]
+        row = results[(1, 1)][1][0]
         t0 = time.perf_counter()
         trace, facts = run_sil(scenario, cs.controller, cfg, duration=args.duration)
         print(f"case 0 by run_sil from its own configuration (build {facts['build_key']}, "

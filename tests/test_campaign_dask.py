@@ -84,13 +84,13 @@ def test_two_workers_give_every_row(two_workers):
     assert sum(sizes) == N and max(sizes) <= 2
 
 
-def test_one_worker_on_a_given_scheduler_gives_the_same_table(two_workers, campaign_file, tmp_path):
+def test_one_worker_on_a_given_scheduler_three_cases_a_task_gives_the_same_table(two_workers, campaign_file, tmp_path):
     from dask.distributed import LocalCluster
     _out, rows = two_workers
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
                       dashboard_address=":0") as cluster:
         summary = run_campaign(load_campaign(campaign_file), tmp_path / "one",
-                               scheduler=cluster.scheduler_address)
+                               scheduler=cluster.scheduler_address, per_task=3)
     assert summary["ran"] == N
     one = Store(tmp_path / "one").finished()
     assert len({r["worker"] for r in one.values()}) == 1

@@ -10,10 +10,11 @@ and writes the rows (`store`). Steps, in order:
    one per core), one thread each, on the loopback interface; with it a `Client` of
    that scheduler (the workers must have this dynogen installed: checked first);
 4. the campaign and each executable's bytes scattered to every worker once, then the
-   cases submitted in a window of a few per worker (a 100 000-case campaign never holds
-   100 000 futures) and their rows written in batches as they finish;
+   cases submitted as tasks of `per_task` cases (default 1; more cases per task divide
+   the scheduler's cost per case) in a window of a few tasks per worker (a 100 000-case
+   campaign never holds 100 000 futures) and their rows written in batches as they finish;
 5. on SIGTERM or Ctrl-C: the rows finished so far written, the cluster closed.
-A task that raises (a worker lost) leaves no row: the case runs again on the next `run`.
+A task that raises (a worker lost) leaves no row: its cases run again on the next `run`.
 """
 from __future__ import annotations
 
@@ -28,7 +29,7 @@ from pathlib import Path
 from .. import __version__
 from . import cases, executable
 from .progress import Progress
-from .runner import run_case
+from .runner import run_cases
 from .store import Store
 
 FLUSH_S = 2.0           # rows wait at most this long before their batch is written
@@ -54,8 +55,18 @@ def _on_term(signum, frame):
     raise _Stop(signal.Signals(signum).name)
 
 
+def chunks(camp, todo: list[int], per_task: int) -> list[list[int]]:
+    """The cases to run as tasks of `per_task` cases of one controller, in case order of
+    their first case."""
+    by_ctl: dict[str, list[int]] = {}
+    for i in todo:
+        by_ctl.setdefault(cases.case(camp, i).controller, []).append(i)
+    out = [ids[k:k + per_task] for ids in by_ctl.values() for k in range(0, len(ids), per_task)]
+    return sorted(out, key=lambda c: c[0])
+
+
 def run_campaign(camp, out: Path, workers: int | None = None, scheduler: str | None = None,
-                 log=None, stream=None) -> dict:
+                 log=None, stream=None, per_task: int = 1) -> dict:
     """Run the campaign's unfinished cases into `out`; the summary (counts, wall time)."""
     log = log or (lambda msg: print(f"campaign: {msg}", file=sys.stderr, flush=True))
     t_start = time.perf_counter()
@@ -70,7 +81,7 @@ def run_campaign(camp, out: Path, workers: int | None = None, scheduler: str | N
     summary = {"cases": total, "finished_before": len(done), "ran": 0, "lost": 0}
     if todo:
         summary.update(_run_todo(camp, store, todo, done, workers, scheduler, log, stream,
-                                 failed0))
+                                 failed0, per_task))
         done = store.finished()
     summary["finished"] = len(done)
     summary["failed"] = sum(1 for r in done.values() if not r["pass"])
@@ -81,7 +92,8 @@ def run_campaign(camp, out: Path, workers: int | None = None, scheduler: str | N
     return summary
 
 
-def _run_todo(camp, store, todo, done, workers, scheduler, log, stream, failed0) -> dict:
+def _run_todo(camp, store, todo, done, workers, scheduler, log, stream, failed0,
+              per_task) -> dict:
     exes = executable.build_executables(camp, progress=log)
     for e in exes.values():
         log(f"executable of {e.controller} ({e.precision}): {e.path} "
@@ -98,7 +110,7 @@ def _run_todo(camp, store, todo, done, workers, scheduler, log, stream, failed0)
     result = {"ran": 0, "lost": 0}
     try:
         if scheduler:
-            client = Client(scheduler, timeout="30s")
+            client = Client(scheduler, timeout="15s")
             n_workers = len(client.scheduler_info(n_workers=-1)["workers"]) \
                 if _takes_n_workers(client) else len(client.scheduler_info()["workers"])
             log(f"scheduler {scheduler}: {n_workers} workers")
@@ -113,7 +125,10 @@ def _run_todo(camp, store, todo, done, workers, scheduler, log, stream, failed0)
             log(f"Dask dashboard: {client.dashboard_link}")
         else:
             log("no Dask dashboard (it needs bokeh: pip install 'bokeh>=3.1')")
-        facts = client.run(_worker_facts)
+        try:
+            facts = client.run(_worker_facts)
+        except Exception as exc:           # a worker that cannot import dynogen
+            raise RuntimeError(f"the workers cannot run dynogen's tasks: {exc!r}") from exc
         wrong = {w: f["dynogen"] for w, f in facts.items() if f["dynogen"] != __version__}
         if wrong:
             raise RuntimeError(f"workers run another dynogen: {wrong} (client {__version__})")
@@ -121,28 +136,31 @@ def _run_todo(camp, store, todo, done, workers, scheduler, log, stream, failed0)
         data_f = {c: client.scatter([Path(e.path).read_bytes()], broadcast=True)[0]
                   for c, e in exes.items()}
         window = max(4 * max(n_workers, 1), 16)
-        queue = iter(todo)
+        queue = iter(chunks(camp, todo, per_task))
 
-        def submit(i):
-            cs = cases.case(camp, i)
-            e = exes[cs.controller]
-            return client.submit(run_case, camp_f, i, e.path, e.sha256, e.harness_sha256,
-                                 data_f[cs.controller], build_each, key=f"case-{camp.digest[:10]}-{i}",
-                                 pure=False)
+        def submit(chunk):
+            e = exes[cases.case(camp, chunk[0]).controller]
+            return client.submit(run_cases, camp_f, chunk, e.path, e.sha256, e.harness_sha256,
+                                 data_f[e.controller], build_each,
+                                 key=f"cases-{camp.digest[:10]}-{chunk[0]}-{len(chunk)}", pure=False)
 
         t_submit = time.perf_counter()
-        first = [submit(i) for _, i in zip(range(window), queue)]
+        first = [submit(c) for _, c in zip(range(window), queue)]
         pending = as_completed(first, with_results=True, raise_errors=False)
         last_flush = time.perf_counter()
-        for fut, row in pending:
+        for fut, rows in pending:
             if fut.status == "error":
-                result["lost"] += 1
-                log(f"{fut.key}: {fut.exception()!r} (no row; it runs again on the next run)")
-                prog.update(None, force=True)
+                n_lost = int(fut.key.rsplit("-", 1)[1])
+                result["lost"] += n_lost
+                log(f"{fut.key}: {fut.exception()!r} ({n_lost} cases without a row; they run "
+                    "again on the next run)")
+                for _ in range(n_lost):
+                    prog.update(None, force=True)
             else:
-                buffer.append(row)
-                result["ran"] += 1
-                prog.update(row["pass"])
+                for row in rows:
+                    buffer.append(row)
+                    result["ran"] += 1
+                    prog.update(row["pass"])
             fut.release()
             nxt = next(queue, None)
             if nxt is not None:

@@ -94,6 +94,13 @@ def run_case(camp, index: int, exe_path: str, exe_sha: str, harness_sha: str,
     return row
 
 
+def run_cases(camp, indices, exe_path: str, exe_sha: str, harness_sha: str,
+              exe_data: bytes | None = None, build_each: bool = False) -> list[dict]:
+    """The rows of several cases of one controller (one Dask task)."""
+    return [run_case(camp, i, exe_path, exe_sha, harness_sha, exe_data, build_each)
+            for i in indices]
+
+
 def table_view(row: dict) -> dict:
     """The row without its volatile fields (what two runs of a campaign must agree on)."""
     return {k: v for k, v in row.items() if k not in VOLATILE}

@@ -30,6 +30,9 @@ def register(sub) -> None:
                    help="address of an existing Dask scheduler, e.g. tcp://host:8786")
     r.add_argument("--workers", type=int, default=None,
                    help="worker processes of the LocalCluster (default: one per core)")
+    r.add_argument("--cases-per-task", type=int, default=1, metavar="K",
+                   help="cases per Dask task (default 1; more divide the scheduler's cost per "
+                        "case, and a lost worker loses up to K cases in flight)")
     r.set_defaults(run=_run)
     q = cs.add_parser("rerun", help="run one case alone (the same bits as in the campaign)",
                       description="Runs case N of the campaign in this process and writes "
@@ -58,11 +61,19 @@ def _run(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         _err(f"--workers {args.workers} must be at least 1")
         return 2
+    if args.cases_per_task < 1:
+        _err(f"--cases-per-task {args.cases_per_task} must be at least 1")
+        return 2
     if args.workers is not None and args.scheduler:
         _err("--workers and --scheduler exclude each other (the cluster has its own workers)")
         return 2
     camp = load_campaign(args.file)
-    summary = run_campaign(camp, args.out, workers=args.workers, scheduler=args.scheduler)
+    try:
+        summary = run_campaign(camp, args.out, workers=args.workers, scheduler=args.scheduler,
+                               per_task=args.cases_per_task)
+    except RuntimeError as exc:
+        _err(str(exc))
+        return 1
     print(f"campaign {camp.name}: {summary['finished']}/{summary['cases']} cases finished "
           f"({summary['finished_before']} before this run), {summary['failed']} failed, "
           f"{summary['wall_s']:.1f} s; results in {args.out}")
