@@ -140,3 +140,36 @@ def test_rerun_of_one_case_is_bit_identical(two_workers, campaign_file, tmp_path
     row2, trace2, _m, _t = run_case(camp, k, "/nonexistent/sil", exe.sha256, exe.harness_sha256,
                                     Path(exe.path).read_bytes(), keep_trace=True)
     assert row2["trace_sha256"] == rows[k]["trace_sha256"] == trace_sha256(trace2)
+
+
+def test_sigterm_writes_the_open_batch_and_stops_the_workers(campaign_file, tmp_path):
+    out = tmp_path / "term"
+    proc = subprocess.Popen([sys.executable, "-m", "dynogen", "campaign", "run", str(campaign_file),
+                             "--out", str(out), "--workers", "2"], start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not list((out / "results").glob("batch-*.jsonl")) if out.exists() else True:
+            assert proc.poll() is None, proc.stderr.read()
+            assert time.monotonic() < deadline, "no batch written in 120 s"
+            time.sleep(0.01)
+        proc.send_signal(signal.SIGTERM)
+        err = proc.communicate(timeout=30)[1]
+        left = True                                    # a process of the run's group still there?
+        for _ in range(50):
+            try:
+                os.killpg(proc.pid, 0)
+            except ProcessLookupError:
+                left = False
+                break
+            time.sleep(0.1)
+    finally:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)        # whatever is left of the group
+        except ProcessLookupError:
+            pass
+    assert proc.returncode == 130, err
+    assert "stopped (SIGTERM)" in err
+    written = int(err.split("stopped (SIGTERM): ")[1].split(" rows")[0])
+    assert len(Store(out).finished()) == written > 0
+    assert not left, "worker processes outlived the run by 5 s"
