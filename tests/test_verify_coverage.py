@@ -51,12 +51,11 @@ def campaigns():
 #: campaign must still run bit-identical, and the gap may not grow (open work of the
 #: DVRRT issue: per-scenario parameter sets, closed-loop vectors through Model.vectors,
 #: table padding proven dead for the given parameters)
-KNOWN_GAPS = {"dvrrt": ("the reset computes the driver's first command at t = 0 from the "
-                        "origin, so its decisions are constant for a parameter set (about "
-                        "170); in the step, atan's reduction ranges (slip angles beyond "
-                        "23.6 degrees), sincos's far quadrants and a few clamps are not "
-                        "reached by the drives (plant.dvrrt_exercise)",
-                        240)}
+KNOWN_GAPS = {"dvrrt": ("atan's reduction ranges (slip angles beyond 23.6 degrees), "
+                        "1 + lambda <= 0 (excluded by a slip limit below 1, a parameter the "
+                        "interval proof cannot bound), the rear wheels' slip clip, a few "
+                        "clamps of the driver's first command: not reached by the drives and "
+                        "parameter sets of plant.dvrrt_exercise", 70)}
 COMPLETE = [pair for pair in PAIRS if pair[0] not in KNOWN_GAPS]
 
 

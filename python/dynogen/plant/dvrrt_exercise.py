@@ -17,7 +17,10 @@ random sequences from reset) reaches few of them. This module gives the model
   every 8 m on each side, starting at 15 m/s (the scenarios' own tables use fewer
   entries; they add no decision these do not reach); and an extreme vehicle (wide lane
   changes at walking pace, a large steering limit, a tall load transfer, a tight slip
-  limit) for the tyres' and clamps' far branches.
+  limit) for the tyres' and clamps' far branches. The reset's lookups (the driver's
+  first command, at t = 0 from the origin) see one point of each table per parameter
+  set, so the sets also put every breakpoint behind the start, the path off to the
+  side, and the vehicle rolling backwards.
 
 The steady drive has a fixed length (it must last long enough to pass every table
 entry); `scale` shortens the others, to 2000 samples at least.
@@ -44,6 +47,7 @@ EXTREME_SPEED = 3.0
 EXTREME_STEERING = 1.3
 EXTREME_TRANSFER = 20.0
 EXTREME_SLIP_LIMIT = 0.05
+REVERSE_SPEED = -3.0      # m/s: the standstill guards and the resistance's sign at reset
 
 
 def drive_parts(cfg, seed: int, scale: float) -> list[tuple[str, np.ndarray]]:
@@ -71,18 +75,23 @@ def drive_parts(cfg, seed: int, scale: float) -> list[tuple[str, np.ndarray]]:
     return parts
 
 
-def full_tables(params: dict, periodic: bool, lane_offset: float = LANE_OFFSET) -> dict:
-    """`params` with tables that use every entry of their capacity within a drive."""
+def full_tables(params: dict, periodic: bool, lane_offset: float = LANE_OFFSET,
+                behind: bool = False, end_offset: bool = False) -> dict:
+    """`params` with tables that use every entry of their capacity within a drive;
+    behind: every breakpoint already passed at the reset (the speed profile's time
+    starts past its end, the lane changes lie behind the start); end_offset: the last
+    lane change ends at the offset, not back on the centre."""
     n_speed = len(params["speed_t"])
     times = [SPEED_STEP * (i + 1) for i in range(n_speed)]
     speeds = [5.0 if i % 2 == 0 else 25.0 for i in range(n_speed)]
-    speed = tables.speed_table(times, speeds, phase=0.5 * SPEED_STEP if periodic else 0.0,
-                               periodic=periodic, capacity=n_speed)
+    phase = times[-1] + 1.0 if behind else (0.5 * SPEED_STEP if periodic else 0.0)
+    speed = tables.speed_table(times, speeds, phase=phase, periodic=periodic, capacity=n_speed)
     n_path = len(params["path_x0"])
+    start = -(5.0 + LANE_SPACING * n_path) if behind else 5.0
     transitions, y = [], 0.0
     for i in range(n_path):
-        x0 = 5.0 + LANE_SPACING * i
-        y1 = lane_offset if i % 2 == 0 else 0.0
+        x0 = start + LANE_SPACING * i
+        y1 = lane_offset if i % 2 == (1 if end_offset else 0) else 0.0
         transitions.append((x0, x0 + LANE_LENGTH, y, y1))
         y = y1
     path = tables.path_table(transitions, 0.0, capacity=n_path)
@@ -106,11 +115,23 @@ def coverage_params(cfg) -> list[tuple[str, str, dict]]:
            ("every table entry, repeating speed profile",
             "the same tables, the speed profile periodic with a phase",
             full_tables(base, periodic=True)),
+           ("every table entry behind the start", "the same tables, every breakpoint "
+            "passed at the reset (the reset's lookups take every entry)",
+            full_tables(base, periodic=False, behind=True)),
            ("extreme vehicle", f"the full tables with {EXTREME_LANE_OFFSET:g} m lane changes "
             f"at {EXTREME_SPEED:g} m/s, steering limit {EXTREME_STEERING:g} rad, load transfer "
             f"x{EXTREME_TRANSFER:g} (wheels lift), slip ratio limit {EXTREME_SLIP_LIMIT:g}",
             dict(full_tables(base, periodic=False, lane_offset=EXTREME_LANE_OFFSET),
                  vx0=EXTREME_SPEED, steering_angle_max=EXTREME_STEERING,
                  kx=EXTREME_TRANSFER * base["kx"], ky_f=EXTREME_TRANSFER * base["ky_f"],
-                 ky_r=EXTREME_TRANSFER * base["ky_r"], slip_ratio_limit=EXTREME_SLIP_LIMIT))]
+                 ky_r=EXTREME_TRANSFER * base["ky_r"], slip_ratio_limit=EXTREME_SLIP_LIMIT)),
+           ("extreme vehicle off the path", "the extreme vehicle with every breakpoint "
+            f"behind the start and the path {EXTREME_LANE_OFFSET:g} m to the side (the first "
+            "command steers to the limit)",
+            dict(full_tables(base, periodic=False, lane_offset=EXTREME_LANE_OFFSET, behind=True,
+                             end_offset=True),
+                 vx0=EXTREME_SPEED, steering_angle_max=EXTREME_STEERING,
+                 slip_ratio_limit=EXTREME_SLIP_LIMIT)),
+           ("reversing", f"the full tables, rolling backwards at {REVERSE_SPEED:g} m/s at "
+            "the reset", dict(full_tables(base, periodic=False), vx0=REVERSE_SPEED))]
     return out
