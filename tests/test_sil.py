@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,6 +16,7 @@ from dynogen.scenarios import simulate as sim
 from dynogen.scenarios.definitions import build_scenario
 from dynogen.sil import harness
 from dynogen.sil.loop import instance_params, run_sil
+from dynogen.sil.run import write_csv
 
 CFG = load_config()
 
@@ -80,6 +82,25 @@ def test_a_run_shorter_than_the_start_up_transient_has_metrics(tmp_path):
     assert main(["sil", "--scenario", "dlc", "--duration", "0.3", "--no-plots", "--out", str(out)]) == 0
     m = json.loads((out / "metrics.json").read_text())
     assert m["speed_error_max_pct"] >= 0.0 and math.isfinite(m["load_error_rms_nm"])
+
+
+def test_the_executables_csv_has_the_bytes_of_write_trace_csv(tmp_path):
+    """`sil csv` (the executable's writer of trace.csv) against numpy's savetxt with
+    Python's "%.9g", on every kind of value: NaNs of both signs and payloads, infinities,
+    signed zeros, subnormals, the extremes, and random values over 600 decades."""
+    _trace, facts = run_sil(build_scenario("dlc", CFG), "snpi-rbf", CFG, duration=0.01)
+    special = [np.nan, -np.nan, np.frombuffer(bytes.fromhex("0100000000f8ff7f"), "<f8")[0],
+               np.inf, -np.inf, 0.0, -0.0, 5e-324, -1e-310, 2.2250738585072014e-308,
+               1.7976931348623157e308, 1.0 / 3.0, 123456789.123, 1e-05, 1e16, 0.1, 100.0,
+               999999999.5, 9.9999999995e-5]
+    rng = np.random.default_rng(3)
+    n = 2000
+    values = np.concatenate([np.array(special), rng.normal(size=n - len(special))
+                             * 10.0 ** rng.integers(-300, 300, n - len(special))])
+    trace = sim.Trace({c: np.roll(values, k) for k, c in enumerate(sim.COLUMNS)})
+    write_csv(Path(facts["executable"]), trace, tmp_path / "c.csv")
+    sim.write_trace_csv(trace, tmp_path / "py.csv")
+    assert (tmp_path / "c.csv").read_bytes() == (tmp_path / "py.csv").read_bytes()
 
 
 def test_second_build_is_reused():

@@ -156,7 +156,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(args, model, cfg, scenario, mode, progress, err, started, figures) -> int:
-    from ..scenarios.metrics import compare_controllers_text, compute_metrics
+    from ..scenarios.metrics import compare_controllers_text
     from ..sil.build import BuildError
     from ..sil.harness import PlanError
     from ..sil.loop import run_sil
@@ -176,27 +176,13 @@ def _run(args, model, cfg, scenario, mode, progress, err, started, figures) -> i
     except RunError as exc:
         err(f"the executable failed: {exc}")
         return 1
-    ts = cfg.controller.sample_time
-    phases = {"to_trace_s": time.perf_counter() - started}
-    with staged_output(args.out) as out:
-        if figures is not None:     # drawn in the second process while the CSV is written
-            figures.draw(trace, out, f"{scenario.name}, {model.name}")
-        phases["figures_sent_s"] = time.perf_counter() - started
-        metrics = compute_metrics(trace, ts, scenario.name)
-        metrics.update({"scenario": scenario.name, "controller": model.name})
-        if args.precision != "f64":
-            metrics["precision"] = args.precision
-        mdf.write_traces(trace, out, args.format, model, args.precision,
-                         title=f"dynogen sil, {scenario.name}, {model.name} ({args.precision})")
-        (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
-        phases["csv_written_s"] = time.perf_counter() - started
-        if figures is not None:
-            figures.wait()
-            phases["figures_drawn_s"] = time.perf_counter() - started
-        facts["command_phases_s"] = phases
-        facts["targets_met"] = all(t["met"] for t in metrics["targets"].values() if t["gated"])
-        facts["command_wall_s"] = time.perf_counter() - started
-        (out / "sil.json").write_text(json.dumps(facts, indent=2) + "\n")
+    exe = Path(facts.pop("executable"))
+    try:
+        metrics = _write(args, model, scenario, trace, facts, exe, cfg.controller.sample_time,
+                         started, figures)
+    except RunError as exc:           # nothing written: the staged output is removed
+        err(f"the executable failed writing trace.csv: {exc}")
+        return 1
     print(compare_controllers_text(scenario.name, {model.name: metrics}))
     print(f"sil: {facts['steps']} samples, {facts['simulated_s']:g} s simulated in "
           f"{facts['loop_wall_s']:.4f} s of loop: realtime_factor {facts['realtime_factor']:.0f}"
@@ -211,3 +197,37 @@ def _run(args, model, cfg, scenario, mode, progress, err, started, figures) -> i
                                                 facts["ns_per_step_of"].items()))
     print(f"results written to {args.out}")
     return 0
+
+
+def _write(args, model, scenario, trace, facts, exe: Path, ts: float, started: float,
+           figures) -> dict:
+    """The output folder, whole or not at all: the figures (drawn in the second process
+    meanwhile), metrics.json, the trace files and sil.json; returns the metrics."""
+    from ..scenarios.metrics import compute_metrics
+    from ..sil.run import write_csv
+
+    phases = {"to_trace_s": time.perf_counter() - started}
+    with staged_output(args.out) as out:
+        if figures is not None:
+            figures.draw(trace, out, f"{scenario.name}, {model.name}")
+        phases["figures_sent_s"] = time.perf_counter() - started
+        metrics = compute_metrics(trace, ts, scenario.name)
+        metrics.update({"scenario": scenario.name, "controller": model.name})
+        if args.precision != "f64":
+            metrics["precision"] = args.precision
+        if args.format in ("csv", "both"):
+            # the executable's writer: the bytes of write_trace_csv in a third of the time
+            write_csv(exe, trace, out / "trace.csv")
+        if args.format in ("mf4", "both"):
+            mdf.write_traces(trace, out, "mf4", model, args.precision,
+                             title=f"dynogen sil, {scenario.name}, {model.name} ({args.precision})")
+        (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+        phases["csv_written_s"] = time.perf_counter() - started
+        if figures is not None:
+            figures.wait()
+            phases["figures_drawn_s"] = time.perf_counter() - started
+        facts["command_phases_s"] = phases
+        facts["targets_met"] = all(t["met"] for t in metrics["targets"].values() if t["gated"])
+        facts["command_wall_s"] = time.perf_counter() - started
+        (out / "sil.json").write_text(json.dumps(facts, indent=2) + "\n")
+    return metrics

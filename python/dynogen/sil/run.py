@@ -5,6 +5,10 @@ Takes the plan's instances with their SI parameters and a built executable; give
 columns in `scenarios.simulate.COLUMNS` order) and the executable's own timing
 (sil.json: steps, simulated and loop wall seconds, real-time factor).
 
+The executable also writes trace.csv (`csv_path`, or `write_csv` for any trace), with
+the bytes of `scenarios.simulate.write_trace_csv` in a third of the time (C's "%.9g";
+numpy's savetxt formats every value in Python).
+
 Parameters are converted to each instance's precision exactly as the reference's
 `ops.const` does (`model.params_in`), then written as float64 (exact for float32
 values) in the plan's order; the C converts each to its struct field.
@@ -45,9 +49,27 @@ def params_vector(plan: Plan, params: dict[str, dict]) -> np.ndarray:
     return vec
 
 
+def _csv(exe: Path, trace_bin: Path, csv_path: Path) -> float:
+    """trace_bin -> csv_path by the executable; the seconds it took."""
+    t0 = time.perf_counter()
+    proc = subprocess.run([str(exe), "csv", str(trace_bin), str(csv_path)], capture_output=True,
+                          text=True)
+    if proc.returncode != 0:
+        raise RunError(f"{exe} csv: exit {proc.returncode}\n{proc.stderr}")
+    return time.perf_counter() - t0
+
+
+def write_csv(exe: Path, trace: Trace, csv_path: Path) -> None:
+    """trace.csv of any trace (columns in COLUMNS order) by the executable's writer."""
+    with tempfile.TemporaryDirectory(prefix="dynogen-sil-") as tmp:
+        rows = np.column_stack([np.asarray(trace[c], dtype="<f8") for c in COLUMNS])
+        rows.tofile(Path(tmp) / "trace.bin")
+        _csv(exe, Path(tmp) / "trace.bin", csv_path)
+
+
 def run(exe: Path, plan: Plan, params: dict[str, dict], n_steps: int, ts: float,
-        mode: str = "run") -> tuple[Trace, dict]:
-    """(trace, timing) of n_steps samples of the executable."""
+        mode: str = "run", csv_path: Path | None = None) -> tuple[Trace, dict]:
+    """(trace, timing) of n_steps samples of the executable; csv_path: trace.csv too."""
     if mode not in MODES:
         raise ValueError(f"mode {mode!r} not in {MODES}")
     with tempfile.TemporaryDirectory(prefix="dynogen-sil-") as tmp:
@@ -62,6 +84,8 @@ def run(exe: Path, plan: Plan, params: dict[str, dict], n_steps: int, ts: float,
             raise RunError(f"{' '.join(cmd)}\nexit {proc.returncode}\n{proc.stdout}{proc.stderr}")
         rows = np.fromfile(tmp / "trace.bin", dtype="<f8")
         timing = json.loads((tmp / "sil.json").read_text())
+        if csv_path is not None and rows.size == n_steps * len(COLUMNS):
+            timing["csv_wall_s"] = _csv(exe, tmp / "trace.bin", Path(csv_path))
     if rows.size != n_steps * len(COLUMNS):
         raise RunError(f"the executable wrote {rows.size} values, expected "
                        f"{n_steps} rows of {len(COLUMNS)}")
