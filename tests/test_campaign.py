@@ -229,3 +229,11 @@ def test_spearman_against_the_textbook_formula():
     assert list(report.ranks(np.array([3.0, 1.0, 3.0, 2.0]))) == [3.5, 1.0, 3.5, 2.0]
     assert math.isnan(report.spearman([1.0, 2.0], [2.0, 1.0]))
     assert math.isnan(report.spearman([1.0, 1.0, 1.0], [2.0, 1.0, 3.0]))
+
+
+def test_store_records_the_executables_and_names_a_change(tmp_path):
+    store = Store.open(tmp_path / "r", _parse(GOOD))
+    assert store.note_executables({"pi": "a" * 64, "smc": "b" * 64}) == {}
+    assert store.note_executables({"pi": "a" * 64, "smc": "b" * 64}) == {}
+    assert store.note_executables({"pi": "c" * 64, "smc": "b" * 64}) == {"pi": ("a" * 64, "c" * 64)}
+    assert json.loads((tmp_path / "r" / "campaign.json").read_text())["executables"]["pi"] == "a" * 64

@@ -98,6 +98,10 @@ def _run_todo(camp, store, todo, done, workers, scheduler, log, stream, failed0,
     for e in exes.values():
         log(f"executable of {e.controller} ({e.precision}): {e.path} "
             f"({'reused' if e.reused else 'built'}, sha256 {e.sha256[:16]})")
+    changed = store.note_executables({c: e.sha256 for c, e in exes.items()})
+    for c, (then, now) in changed.items():
+        log(f"WARNING: the executable of {c} changed since the first rows of {store.folder} "
+            f"(sha256 {then[:16]} -> {now[:16]}): the rows before and after may differ")
     independent, note = executable.check_code_independent(camp, progress=log)
     build_each = not independent
     log(note)

@@ -19,12 +19,10 @@ import time
 
 import numpy as np
 
-from ..config import ConfigError
 from ..scenarios.metrics import compute_metrics
 from ..scenarios.simulate import COLUMNS
 from ..sil import build as sil_build
 from ..sil import run as sil_run
-from ..sil.harness import PlanError
 from . import cases, executable
 
 #: fields of a row that differ from run to run (not part of the campaign's table)
@@ -83,7 +81,8 @@ def run_case(camp, index: int, exe_path: str, exe_sha: str, harness_sha: str,
         row["trace_sha256"] = trace_sha256(trace)
         row["loop_s"] = float(timing.get("loop_wall_s", math.nan))
         row["built_on_worker"] = built_here
-    except (ConfigError, PlanError, sil_build.BuildError, sil_run.RunError) as exc:
+    except (ValueError, ArithmeticError, sil_build.BuildError, sil_run.RunError) as exc:
+        # ConfigError and PlanError are ValueErrors: the case's own failure, a row
         row.update(metrics={m: None for m in camp.metrics}, criteria={}, error=str(exc)[:2000],
                    trace_sha256=None, loop_s=None, built_on_worker=False)
         row["pass"] = False

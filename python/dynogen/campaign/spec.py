@@ -31,7 +31,7 @@ so a value out of its range is refused before anything runs.
     "vehicle.cg_height" = { distribution = "normal", mean = 0.7, std = 0.05, low = 0.5, high = 0.9 }
     [metrics]
     keep = ["speed_error_max_pct", "load_error_rms_nm"]   # optional (default: DEFAULT_METRICS)
-    [criteria]                        # optional: pass criteria per metric
+    [criteria]                        # optional (default: paper_targets = true alone)
     paper_targets = true              # the paper's gated targets of each scenario (metrics.targets_met)
     load_ripple_pp_nm = { max = 5.0 }
 

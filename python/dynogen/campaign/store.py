@@ -5,8 +5,9 @@ written to a temporary file in DIR/results/, flushed to disk (fsync) and renamed
 batch-<n>.jsonl: a file is whole or absent, so a crash or a kill loses at most the rows
 not yet written (the cases in flight and the rows of the open batch, which a SIGTERM or
 Ctrl-C writes before the run stops). DIR/campaign.json holds the campaign's name, its
-digest (campaign text and base configuration) and the number of cases: a run on a DIR
-of another campaign is refused. DIR/campaign.toml and DIR/base_config.toml are copies
+digest (campaign text and base configuration), the number of cases and the sha256 of
+the executables of the first run: a run on a DIR of another campaign is refused, a
+resume with other executables (the code changed) is warned about. DIR/campaign.toml and DIR/base_config.toml are copies
 of what the cases were derived from. `results.csv` (one row per case, sorted) is
 written, by temporary file and rename, when the campaign is complete.
 """
@@ -84,6 +85,17 @@ class Store:
 
     def meta(self) -> dict:
         return json.loads((self.folder / "campaign.json").read_text())
+
+    def note_executables(self, shas: dict[str, str]) -> dict[str, tuple[str, str]]:
+        """Record the executables' sha256 per controller at the first run; on a resume,
+        the controllers whose executable changed since ({name: (then, now)})."""
+        meta = self.meta()
+        then = meta.get("executables")
+        if then is None:
+            meta["executables"] = dict(shas)
+            _write_atomic(self.folder / "campaign.json", json.dumps(meta, indent=2) + "\n")
+            return {}
+        return {c: (then.get(c, "?"), s) for c, s in shas.items() if then.get(c) != s}
 
     def batches(self) -> list[Path]:
         if not self.results.is_dir():
