@@ -51,11 +51,11 @@ def campaigns():
 #: campaign must still run bit-identical, and the gap may not grow (open work of the
 #: DVRRT issue: per-scenario parameter sets, closed-loop vectors through Model.vectors,
 #: table padding proven dead for the given parameters)
-KNOWN_GAPS = {"dvrrt": ("atan's reduction ranges (slip angles beyond 23.6 degrees), "
-                        "1 + lambda <= 0 (excluded by a slip limit below 1, a parameter the "
-                        "interval proof cannot bound), the rear wheels' slip clip, a few "
-                        "clamps of the driver's first command: not reached by the drives and "
-                        "parameter sets of plant.dvrrt_exercise", 70)}
+KNOWN_GAPS = {"dvrrt": ("1 + lambda <= 0 (excluded by a slip limit below 1), a Dugoff slope "
+                        "dFx/dlambda below 0 (the standard form has none), the undriven rear "
+                        "wheels' slip clip, atan's last reduction ranges on some wheels, a "
+                        "few clamps of the driver's first command: not reached by the drives "
+                        "and parameter sets of plant.dvrrt_exercise", 45)}
 COMPLETE = [pair for pair in PAIRS if pair[0] not in KNOWN_GAPS]
 
 

@@ -47,6 +47,7 @@ EXTREME_SPEED = 3.0
 EXTREME_STEERING = 1.3
 EXTREME_TRANSFER = 20.0
 EXTREME_SLIP_LIMIT = 0.05
+ICE_MU = 0.02             # the rear slides: atan's far reduction ranges
 REVERSE_SPEED = -3.0      # m/s: the standstill guards and the resistance's sign at reset
 
 
@@ -132,6 +133,12 @@ def coverage_params(cfg) -> list[tuple[str, str, dict]]:
                              end_offset=True),
                  vx0=EXTREME_SPEED, steering_angle_max=EXTREME_STEERING,
                  slip_ratio_limit=EXTREME_SLIP_LIMIT)),
+           ("extreme vehicle off the path on ice", f"the same on adhesion {ICE_MU:g}: the "
+            "rear slides (slip angles beyond 60 degrees)",
+            dict(full_tables(base, periodic=False, lane_offset=EXTREME_LANE_OFFSET, behind=True,
+                             end_offset=True),
+                 vx0=EXTREME_SPEED, steering_angle_max=EXTREME_STEERING,
+                 slip_ratio_limit=EXTREME_SLIP_LIMIT, mu_nominal=ICE_MU)),
            ("reversing", f"the full tables, rolling backwards at {REVERSE_SPEED:g} m/s at "
             "the reset", dict(full_tables(base, periodic=False), vx0=REVERSE_SPEED))]
     return out
