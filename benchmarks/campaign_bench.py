@@ -2,12 +2,14 @@
 100 000-case estimate.
 
     python benchmarks/campaign_bench.py [--cases 96] [--duration 10] [--noop 400] [--per-task 8]
+                                        [--repeat 3]
 
 A campaign of --cases DLC cases (SNPI-RBF and PI, random mass, adhesion, initial Kp and
 encoder resolution, --duration simulated seconds each) is run into a fresh folder on a
 LocalCluster of 1 and of 2 worker processes, and of 2 with --per-task cases a task
 (cluster start-up and the executables' lookup excluded: from the first submission to
-the last row written). Against it:
+the last row written; --repeat runs of each, interleaved, the fastest kept: the machine
+may be shared). Against it:
 - a bare SIL run of one such case in this process (`dynogen.sil.loop.run_sil`: plan, the
   cached build's lookup, the executable, the trace read back) and the executable alone
   (`dynogen.sil.run.run`), and the `dynogen sil --no-plots` command end to end;
@@ -77,6 +79,8 @@ def main() -> int:
     ap.add_argument("--duration", type=float, default=10.0)
     ap.add_argument("--noop", type=int, default=400)
     ap.add_argument("--per-task", type=int, default=8, help="cases per task of the third run")
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="runs of each engine setting, interleaved (the fastest kept)")
     ap.add_argument("--no-rebuild-check", action="store_true",
                     help="skip the run of one case from its own configuration's build")
     args = ap.parse_args()
@@ -118,12 +122,13 @@ def main() -> int:
     sil_cmd = time.perf_counter() - t0
 
     results = {}
-    for w, k in ((1, 1), (2, 1), (2, args.per_task)):
-        out = tmp / f"w{w}-k{k}"
-        s = run_campaign(camp, out, workers=w, log=lambda m: None, stream=open("/dev/null", "w"),
-                         per_task=k)
-        rows = Store(out).finished()
-        results[(w, k)] = (s, rows)
+    for rep in range(args.repeat):
+        for w, k in ((1, 1), (2, 1), (2, args.per_task)):
+            out = tmp / f"w{w}-k{k}-{rep}"
+            s = run_campaign(camp, out, workers=w, log=lambda m: None,
+                             stream=open("/dev/null", "w"), per_task=k)
+            if (w, k) not in results or s["cases_s"] < results[(w, k)][0]["cases_s"]:
+                results[(w, k)] = (s, Store(out).finished())
     tables = [[{k: v for k, v in r.items() if k not in ("run_s", "loop_s", "worker")}
                for _i, r in sorted(res[1].items())] for res in results.values()]
     rate = {key: n / res[0]["cases_s"] for key, res in results.items()}
@@ -132,8 +137,9 @@ def main() -> int:
     noop = {w: noop_cost(w, args.noop) for w in (1, 2)}
 
     k = args.per_task
-    print(f"campaign of {n} DLC cases of {args.duration:g} s (snpi-rbf and pi); the same table "
-          f"from every run: {all(t == tables[0] for t in tables)}")
+    print(f"campaign of {n} DLC cases of {args.duration:g} s (snpi-rbf and pi), fastest of "
+          f"{args.repeat} runs each; the same table from every kept run: "
+          f"{all(t == tables[0] for t in tables)}")
     print(f"  1 worker : {rate[(1, 1)]:.2f} cases/s ({results[(1, 1)][0]['cases_s']:.1f} s)")
     print(f"  2 workers: {rate[(2, 1)]:.2f} cases/s ({results[(2, 1)][0]['cases_s']:.1f} s); "
           f"scaling {rate[(2, 1)] / rate[(1, 1)]:.2f}x")
