@@ -17,7 +17,7 @@ from dynogen.cli import main
 from dynogen.config import load_config
 from dynogen.campaign import cases, executable
 from dynogen.campaign.engine import run_campaign
-from dynogen.campaign.runner import run_case, table_view, trace_sha256
+from dynogen.campaign.runner import run_case, run_cases, table_view, trace_sha256
 from dynogen.campaign.spec import load_campaign
 from dynogen.campaign.store import Store
 
@@ -84,17 +84,30 @@ def test_two_workers_give_every_row(two_workers):
     assert sum(sizes) == N and max(sizes) <= 2
 
 
-def test_one_worker_on_a_given_scheduler_three_cases_a_task_gives_the_same_table(two_workers, campaign_file, tmp_path):
-    from dask.distributed import LocalCluster
+def test_one_worker_on_a_given_scheduler_three_cases_a_task_gives_the_same_table(
+        two_workers, campaign_file, tmp_path, monkeypatch):
+    from dask.distributed import Client, LocalCluster
     _out, rows = two_workers
+    cache = tmp_path / "worker-cache"
+    monkeypatch.setenv("DYNOGEN_CAMPAIGN_CACHE", str(cache))      # inherited by the workers
+    camp = load_campaign(campaign_file)
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
                       dashboard_address=":0") as cluster:
-        summary = run_campaign(load_campaign(campaign_file), tmp_path / "one",
-                               scheduler=cluster.scheduler_address, per_task=3)
+        # first as a worker without the client's build folder: the bytes shipped as task
+        # data, written to the worker's cache (then the campaign's snpi-rbf cases run there)
+        exe = executable.build_executables(camp)["snpi-rbf"]
+        with Client(cluster) as client:
+            data = client.scatter([Path(exe.path).read_bytes()], broadcast=True)[0]
+            shipped = client.submit(run_cases, camp, [1, 3], "/nonexistent/build/sil", exe.sha256,
+                                    exe.harness_sha256, data, pure=False).result()
+        summary = run_campaign(camp, tmp_path / "one", scheduler=cluster.scheduler_address,
+                               per_task=3)
     assert summary["ran"] == N
     one = Store(tmp_path / "one").finished()
     assert len({r["worker"] for r in one.values()}) == 1
     assert _table(one) == _table(rows)
+    assert [table_view(r) for r in shipped] == [table_view(rows[1]), table_view(rows[3])]
+    assert (cache / exe.sha256 / "sil").read_bytes() == Path(exe.path).read_bytes()
 
 
 def test_resume_after_a_kill_gives_the_same_table(two_workers, campaign_file, tmp_path):
