@@ -186,3 +186,22 @@ def test_sigterm_writes_the_open_batch_and_stops_the_workers(campaign_file, tmp_
     written = int(err.split("stopped (SIGTERM): ")[1].split(" rows")[0])
     assert len(Store(out).finished()) == written > 0
     assert not left, "worker processes outlived the run by 5 s"
+
+
+def test_report_names_the_worst_cases_and_how_to_rerun_them(two_workers, capsys):
+    out, rows = two_workers
+    assert main(["campaign", "report", str(out)]) == 0
+    text = (out / "report.md").read_text()
+    for part in ("## Pass rates", "## Worst cases per metric", "## Sensitivity", "### dlc, pi",
+                 "### Between the varied values", "## Cases with an error"):
+        assert part in text, part
+    # the worst load ripple of the rows, first in its table, with its re-run command
+    worst = max(rows.values(), key=lambda r: r["metrics"]["load_ripple_pp_nm"])
+    table = text.split("### load_ripple_pp_nm")[1].split("\n### ")[0]
+    first = [ln for ln in table.splitlines() if ln.startswith("| ") and ln[2].isdigit()][0]
+    assert first.startswith(f"| {worst['case']} | dlc | {worst['controller']} |")
+    assert f"--case {worst['case']} --out" in first
+    passed = sum(r["pass"] for r in rows.values())
+    assert f"Pass: {passed}/{N} " in text
+    for name in ("distributions.png", "sensitivity.png"):
+        assert (out / "figures" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
