@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-ORDER = ("sim_speed.py", "codegen_bench.py", "verify_bench.py", "sil_bench.py")
+ORDER = ("sim_speed.py", "codegen_bench.py", "verify_bench.py", "sil_bench.py", "campaign_bench.py")
 
 
 def main() -> int:

@@ -13,17 +13,19 @@ its key, whether it was reused).
    it, in the same way, into build/sil/gen/<prefix>-x2-<precision>-<key>/.
 2. The scheduler's text (`Plan.c_text()`), the hand-written helpers (c_src) and the
    generated C the plan links are compiled into one executable with
-   `codegen.compilers.BASE_FLAGS` plus `SPEED_FLAGS`, into build/sil/<key>/, where the
-   key hashes every text compiled, the compiler's version banner, the flags and what
-   -march=native means on this machine (the compiler's predefined macros for it), so a
+   `codegen.compilers.BASE_FLAGS` plus `SPEED_FLAGS` and -march, into build/sil/<key>/,
+   where the key hashes every text compiled, the compiler's version banner, the flags and
+   what the -march means on this machine (the compiler's predefined macros for it), so a
    build folder shared between machines never hands one the other's instructions. A
    second run with the same texts reuses it; builds are made in a temporary folder
    renamed into place, so concurrent runs never see half a build.
 
 The scalar steps' selects are compiled as branches (c_src/dynogen_sil_selects.h, forced
-in with -include: the same values; it says why). The compiler is clang when installed, else gcc (DYNOGEN_SIL_CC names another): on the
-bench loop clang -O3 -march=native runs about 10 % faster than gcc with the same flags
-(benchmarks/sil_bench.py). Neither the compiler nor the instruction set changes a bit of
+in with -include: the same values; it says why). DYNOGEN_SIL_MARCH names the -march
+(default native; a cluster of mixed CPUs that shares one build wants a common one, e.g.
+x86-64-v2). The compiler is clang when installed, else gcc (DYNOGEN_SIL_CC names
+another): on the bench loop clang -O3 -march=native runs about 10 % faster than gcc with
+the same flags (benchmarks/sil_bench.py). Neither the compiler nor the instruction set changes a bit of
 the result: FP_FLAGS forbid contraction and fast-math, and the generated C calls no libm,
 so every operation is one IEEE 754 operation whatever the instructions; test_sil checks
 the executable's trace against `dynogen simulate` bit for bit on the machine it runs on.
@@ -46,7 +48,7 @@ from ..verify.sources import C_SRC, HAND_WRITTEN, REPO
 from .harness import Plan
 
 #: optimisation for the host loop; the target's own instructions (bits unchanged, above)
-SPEED_FLAGS = ("-O3", "-march=native")
+SPEED_FLAGS = ("-O3",)
 LANES_HEADER = "dynogen_lanes.h"            # c_src: the pairs of codegen/lanes.py
 SELECTS_HEADER = "dynogen_sil_selects.h"    # c_src: the scalar selects as branches
 #: POSIX clocks and madvise for the scheduler (set before any header, the forced one
@@ -70,7 +72,13 @@ def build_root() -> Path:
 
 def flags() -> tuple[str, ...]:
     from dynogen.codegen.compilers import BASE_FLAGS
-    return tuple(BASE_FLAGS) + HOST_FLAGS + SPEED_FLAGS
+    return tuple(BASE_FLAGS) + HOST_FLAGS + SPEED_FLAGS + (f"-march={march()}",)
+
+
+def march() -> str:
+    """The instruction set: DYNOGEN_SIL_MARCH (e.g. x86-64-v2 for a cluster of mixed CPUs
+    that runs one build), else native."""
+    return os.environ.get("DYNOGEN_SIL_MARCH") or "native"
 
 
 def default_compiler() -> str:
@@ -82,11 +90,11 @@ def default_compiler() -> str:
 
 
 def native_target(cc: str) -> str:
-    """What -march=native selects here: the compiler's predefined macros for it."""
-    proc = subprocess.run([shutil.which(cc) or cc, "-march=native", "-E", "-dM", "-x", "c",
+    """What the -march of `march()` selects here: the compiler's predefined macros for it."""
+    proc = subprocess.run([shutil.which(cc) or cc, f"-march={march()}", "-E", "-dM", "-x", "c",
                            os.devnull], capture_output=True, text=True)
     if proc.returncode != 0:
-        raise BuildError(f"{cc} -march=native -E -dM failed:\n{proc.stderr}")
+        raise BuildError(f"{cc} -march={march()} -E -dM failed:\n{proc.stderr}")
     return "\n".join(sorted(proc.stdout.splitlines()))
 
 
@@ -232,7 +240,8 @@ def build(plan: Plan, cfg, cc: str | None = None, root: Path | None = None,
             pass
         return Built(exe, key, True, all_reused, version, fl)
     if progress:
-        progress(f"compiling the SIL executable ({cc} {' '.join(SPEED_FLAGS)}, key {key[:16]})")
+        progress(f"compiling the SIL executable ({cc} {' '.join(SPEED_FLAGS)} -march={march()}, "
+                 f"key {key[:16]})")
     root.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{key[:16]}-", dir=root))
     try:
