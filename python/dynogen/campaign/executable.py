@@ -19,7 +19,7 @@ sha256; on a worker without that file (a cluster without a shared file system) i
 writes the bytes into its own cache (DYNOGEN_CAMPAIGN_CACHE, default
 <tmp>/dynogen-campaign-<uid>/<sha256>/sil, by temporary file and rename) after checking
 their sha256. The executable is compiled for the client's CPU (-march=native of
-`dynogen.sil.build`): the workers' CPUs must have its instruction set.
+`dynogen.sil.build`, or DYNOGEN_SIL_MARCH): the workers' CPUs must have its instruction set.
 """
 from __future__ import annotations
 
