@@ -85,7 +85,9 @@ def full_tables(params: dict, periodic: bool, lane_offset: float = LANE_OFFSET,
     n_speed = len(params["speed_t"])
     times = [SPEED_STEP * (i + 1) for i in range(n_speed)]
     speeds = [5.0 if i % 2 == 0 else 25.0 for i in range(n_speed)]
-    phase = times[-1] + 1.0 if behind else (0.5 * SPEED_STEP if periodic else 0.0)
+    # periodic: the reset's time inside the profile, past half of it (the remainder's
+    # floor rounds up there and is corrected)
+    phase = times[-1] + 1.0 if behind else (0.64 * times[-1] if periodic else 0.0)
     speed = tables.speed_table(times, speeds, phase=phase, periodic=periodic, capacity=n_speed)
     n_path = len(params["path_x0"])
     start = -(5.0 + LANE_SPACING * n_path) if behind else 5.0
