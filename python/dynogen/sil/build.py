@@ -49,7 +49,6 @@ from .harness import Plan
 
 #: optimisation for the host loop; the target's own instructions (bits unchanged, above)
 SPEED_FLAGS = ("-O3",)
-LANES_HEADER = "dynogen_lanes.h"            # c_src: the pairs of codegen/lanes.py
 SELECTS_HEADER = "dynogen_sil_selects.h"    # c_src: the scalar selects as branches
 #: POSIX clocks and madvise for the scheduler (set before any header, the forced one
 #: included), and the scalar selects as branches in every file
@@ -170,7 +169,7 @@ def pair_folder(model: Model, precision: str, cfg, root: Path | None = None) -> 
     """(folder of the model's pair step in `precision`, reused?), as `generated_folder`."""
     from dynogen.codegen import lanes
     key = _model_key(model, cfg, [("precision", precision.encode()),
-                                  ("lanes", (C_SRC / LANES_HEADER).read_bytes())])
+                                  ("lanes", (C_SRC / lanes.HEADER).read_bytes())])
     return _generated(model, root, f"{model.c_prefix}-x2-{precision}-{key}", key,
                       lambda: lanes.lanes_files(model, cfg, precision), "pair step generation")
 
@@ -214,15 +213,15 @@ def build(plan: Plan, cfg, cc: str | None = None, root: Path | None = None,
             if not path.is_file():
                 raise BuildError(f"the code generator wrote no {name} for {model.name}")
             texts[name] = path.read_bytes()
-    from dynogen.codegen.lanes import file_names as pair_names
+    from dynogen.codegen import lanes
     for model, p in plan.pair_model_precisions():
         folder, reused = pair_folder(model, p, cfg, root)
         all_reused &= reused
         if progress and not reused:
             progress(f"generated the pair step of {model.name} ({p})")
-        for name in pair_names(model, p):
+        for name in lanes.file_names(model, p):
             texts[name] = (folder / name).read_bytes()
-    for name in HAND_WRITTEN + (LANES_HEADER, SELECTS_HEADER):
+    for name in HAND_WRITTEN + (lanes.HEADER, SELECTS_HEADER):
         texts[name] = (C_SRC / name).read_bytes()
     texts["sil_main.c"] = plan.c_text().encode()
     version = compiler_version(cc)
