@@ -35,6 +35,18 @@ def test_dlc_window_bit_for_bit(controller):
     assert bad == []
     assert facts["steps"] == 4000 and facts["simulated_s"] == pytest.approx(2.0)
     assert facts["realtime_factor"] > 0.0
+    assert facts["passes"] == 1 and facts["passes_identical"] is True
+
+
+def test_passes_run_the_scenario_again_with_the_same_bits():
+    """passes: the scenario run three times from the reset, every run the same bits; the
+    fastest run's loop time reported, the first's kept."""
+    scenario = build_scenario("dlc", CFG)
+    once, _ = run_sil(scenario, "snpi-rbf", CFG, duration=1.0)
+    trace, facts = run_sil(scenario, "snpi-rbf", CFG, duration=1.0, passes=3)
+    assert facts["passes"] == 3 and facts["passes_identical"] is True
+    assert 0.0 < facts["loop_wall_s"] <= facts["loop_wall_s_first_pass"]
+    assert all(np.array_equal(_bits(trace[c]), _bits(once[c])) for c in sim.COLUMNS)
 
 
 class _Inst:
@@ -138,6 +150,8 @@ def test_command_writes_simulate_outputs_and_timing(tmp_path):
     facts = json.loads((out / "sil.json").read_text())
     assert facts["steps"] == 1000 and facts["realtime_factor"] > 0.0
     assert facts["loop_wall_s"] > 0.0
+    assert facts["passes"] == 10 and facts["passes_identical"] is True   # the fastest of 10
+    assert "executable" not in facts                                       # no build path
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["scenario"] == "split-mu" and metrics["controller"] == "smc"
     header = (out / "trace.csv").read_text().splitlines()[0]

@@ -160,13 +160,13 @@ def _run(args, model, cfg, scenario, mode, progress, err, started, figures) -> i
     from ..sil.build import BuildError
     from ..sil.harness import PlanError
     from ..sil.loop import run_sil
-    from ..sil.run import RunError
+    from ..sil.run import PASSES, RunError
 
     print(f"sil: {scenario.name} with {model.name} ({args.precision}) ...", file=sys.stderr,
           flush=True)
     try:
         trace, facts = run_sil(scenario, model, cfg, args.precision, args.duration, mode, progress,
-                               pairs=not args.no_pairs)
+                               pairs=not args.no_pairs, passes=PASSES)
     except PlanError as exc:
         err(f"the schedule cannot be built: {exc}")
         return 1

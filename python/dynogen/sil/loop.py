@@ -26,10 +26,11 @@ def instance_params(controller: Model, cfg, scenario) -> dict[str, dict]:
 
 def run_sil(scenario, controller: str | Model, cfg, precision: str = "f64",
             duration: float | None = None, mode: str = "run", progress=None,
-            pairs: bool = True, csv_path=None):
+            pairs: bool = True, csv_path=None, passes: int = 1):
     """(trace, facts) of the scenario with the controller's generated C in the loop;
     `pairs`: the sides stepped as pairs (`harness.pair_units`; the same bits);
-    `csv_path`: the executable writes trace.csv there too (`run.run`)."""
+    `csv_path`: the executable writes trace.csv there too (`run.run`); `passes`: runs of
+    the scenario, the fastest one's loop time reported (`run.run`)."""
     model = registry.get(controller) if isinstance(controller, str) else controller
     ts = cfg.controller.sample_time
     n_steps = int(round((duration if duration is not None else scenario.duration) / ts))
@@ -39,7 +40,7 @@ def run_sil(scenario, controller: str | Model, cfg, precision: str = "f64",
     if progress:
         progress(f"{'reusing' if built.reused else 'built'} {built.exe} "
                  f"({n_steps} samples of {ts:g} s, mode {mode})")
-    trace, timing = sil_run.run(built.exe, plan, params, n_steps, ts, mode, csv_path)
+    trace, timing = sil_run.run(built.exe, plan, params, n_steps, ts, mode, csv_path, passes)
     facts = dict(timing, scenario=scenario.name, controller=model.name, precision=precision,
                  pairs=[u.label for u in plan.units if u.pair], executable=str(built.exe),
                  build_key=built.key[:16], build_reused=built.reused, compiler=built.compiler,

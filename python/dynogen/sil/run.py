@@ -30,6 +30,10 @@ from ..signals import flatten
 from .harness import Plan
 
 MODES = ("run", "profile", "realtime")
+#: runs of the whole scenario `dynogen sil` asks for in "run" mode, at most (the
+#: executable stops after 0.3 s of loop time): the loop time it reports is the fastest
+#: (the executable's usage text), every run's rows the same bits
+PASSES = 10
 
 
 class RunError(RuntimeError):
@@ -68,8 +72,9 @@ def write_csv(exe: Path, trace: Trace, csv_path: Path) -> None:
 
 
 def run(exe: Path, plan: Plan, params: dict[str, dict], n_steps: int, ts: float,
-        mode: str = "run", csv_path: Path | None = None) -> tuple[Trace, dict]:
-    """(trace, timing) of n_steps samples of the executable; csv_path: trace.csv too."""
+        mode: str = "run", csv_path: Path | None = None, passes: int = 1) -> tuple[Trace, dict]:
+    """(trace, timing) of n_steps samples of the executable; csv_path: trace.csv too;
+    passes: runs of the scenario in "run" mode (the fastest one's loop time)."""
     if mode not in MODES:
         raise ValueError(f"mode {mode!r} not in {MODES}")
     with tempfile.TemporaryDirectory(prefix="dynogen-sil-") as tmp:
@@ -77,6 +82,8 @@ def run(exe: Path, plan: Plan, params: dict[str, dict], n_steps: int, ts: float,
         params_vector(plan, params).tofile(tmp / "params.bin")
         cmd = [str(exe), str(tmp / "params.bin"), str(n_steps), float(ts).hex(),
                str(tmp / "trace.bin"), str(tmp / "sil.json"), mode]
+        if mode == "run" and passes > 1:
+            cmd.append(str(int(passes)))
         t0 = time.perf_counter()
         proc = subprocess.run(cmd, capture_output=True, text=True)
         wall = time.perf_counter() - t0
@@ -84,6 +91,9 @@ def run(exe: Path, plan: Plan, params: dict[str, dict], n_steps: int, ts: float,
             raise RunError(f"{' '.join(cmd)}\nexit {proc.returncode}\n{proc.stdout}{proc.stderr}")
         rows = np.fromfile(tmp / "trace.bin", dtype="<f8")
         timing = json.loads((tmp / "sil.json").read_text())
+        if not timing.get("passes_identical", True):
+            raise RunError(f"{exe}: the runs of the scenario gave different bits (the loop "
+                           "must be deterministic)")
         if csv_path is not None and rows.size == n_steps * len(COLUMNS):
             timing["csv_wall_s"] = _csv(exe, tmp / "trace.bin", Path(csv_path))
     if rows.size != n_steps * len(COLUMNS):
