@@ -56,7 +56,11 @@ def test_cases_cover_every_combination_in_order():
         assert 1700.0 <= v["vehicle.mass"] <= 2600.0
         assert isinstance(v["bench.encoder_counts_per_rev"], int)
         assert 4096 <= v["bench.encoder_counts_per_rev"] <= 131072
-        assert 1.0 <= v["controller.kp_initial"] <= 9.0
+    # the normal draws of Kp0, clipped to [1, 9]: every case takes one of the 4 samples'
+    # values, recomputed here from the documented recipe
+    want = {min(9.0, max(1.0, statistics.NormalDist(5.0, 2.0).inv_cdf(
+        random.Random(f"5:controller.kp_initial:{k}").random()))) for k in range(4)}
+    assert {dict(x.values)["controller.kp_initial"] for x in all_cases} == want
     with pytest.raises(IndexError):
         cases.case(c, cases.n_cases(c))
 
