@@ -77,14 +77,6 @@ class _Instance:
         self.slave.freeInstance()
 
 
-def _source(src):
-    if not isinstance(src, str):
-        return None, float(src), False
-    ref, _, when = src.partition("@")
-    inst, _, signal = ref.partition(".")
-    return inst, signal, when == "prev"
-
-
 def cosimulate(scenario, controller, cfg, fmus: dict[str, Path], duration: float,
                precision: str = "f64") -> sim.Trace:
     """The trace of `scenario` with the FMUs of `fmus` (model name -> FMI 3 .fmu: the
@@ -107,9 +99,9 @@ def cosimulate(scenario, controller, cfg, fmus: dict[str, Path], duration: float
                 model, params, p = registry.get(model_name), sim.plant_params(inst, cfg, scenario), "f64"
                 prev[inst] = dict(model.initial_state(params_in(params, FLOAT64), FLOAT64))
             instances[inst] = _Instance(inst, model, p, folders[model.name], params)
-        plan = [(inst, [(name, _source(src)) for name, src in wiring.items()])
+        plan = [(inst, [(name, sim._source(src)) for name, src in wiring.items()])
                 for inst, _model, wiring in sim.SCHEDULE]
-        columns = [(c, *_source(sim.COLUMN_SOURCES[c])) for c in sim.COLUMNS]
+        columns = [(c, *sim._source(sim.COLUMN_SOURCES[c])) for c in sim.COLUMNS]
         rows = np.empty((n_steps, len(columns)))
         cur: dict[str, dict] = {}
         for k in range(n_steps):

@@ -44,7 +44,7 @@ from pathlib import Path
 
 from .. import __version__
 from ..model import Model
-from ..verify.sources import C_SRC, HAND_WRITTEN, REPO
+from ..verify.sources import C_SRC, HAND_WRITTEN, build_folder
 from .harness import Plan
 
 #: optimisation for the host loop; the target's own instructions (bits unchanged, above)
@@ -61,12 +61,7 @@ class BuildError(RuntimeError):
 
 
 def build_root() -> Path:
-    env = os.environ.get("DYNOGEN_SIL_BUILD_DIR")
-    if env:
-        return Path(env)
-    if (REPO / "pyproject.toml").is_file():
-        return REPO / "build" / "sil"
-    return Path.home() / ".cache" / "dynogen" / "sil"
+    return build_folder("sil", "DYNOGEN_SIL_BUILD_DIR")
 
 
 def flags() -> tuple[str, ...]:

@@ -60,17 +60,13 @@ from . import ctext
 from .instrument import instrument_source
 from .layout import Layout
 from .sources import (C_SRC, GENERATED, HAND_WRITTEN, PRECISIONS, REPO, Sources,  # noqa: F401
+                      build_folder,
                       SourcesMissing, find_sources, model_precisions)
 from .vectors import Results, VectorSet, real_dtype
 
 
 def _build_root() -> Path:
-    env = os.environ.get("DYNOGEN_VERIFY_BUILD_DIR")
-    if env:
-        return Path(env)
-    if (REPO / "pyproject.toml").is_file():
-        return REPO / "build" / "verify"
-    return Path.home() / ".cache" / "dynogen" / "verify"
+    return build_folder("verify", "DYNOGEN_VERIFY_BUILD_DIR")
 
 
 #: build folders (gitignored); DYNOGEN_VERIFY_BUILD_DIR overrides

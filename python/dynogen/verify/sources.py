@@ -25,6 +25,17 @@ class SourcesMissing(RuntimeError):
     """A C source a build needs is not there."""
 
 
+def build_folder(name: str, env: str) -> Path:
+    """The folder of one kind of build: the environment variable `env`, else
+    build/<name> in the repository, else ~/.cache/dynogen/<name> (an installed copy)."""
+    given = os.environ.get(env)
+    if given:
+        return Path(given)
+    if (REPO / "pyproject.toml").is_file():
+        return REPO / "build" / name
+    return Path.home() / ".cache" / "dynogen" / name
+
+
 def model_files(model: Model, precision: str) -> tuple[str, str, str]:
     """(header, source, parameter source) names of the model's C in one precision."""
     from dynogen.codegen.generate import file_names
