@@ -4,14 +4,14 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
-DEB_PACKAGES := gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm cppcheck clang
+DEB_PACKAGES := gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm cppcheck clang frama-c-base
 OUT ?= out
 
 .PHONY: setup system-deps python-deps demo test bench clean
 
 setup: system-deps python-deps
 
-# Debian packages: the cross toolchain, QEMU, cppcheck and clang; installed when missing.
+# Debian packages: the cross toolchain, QEMU, cppcheck, clang and Frama-C (Eva, for `make prove`); installed when missing.
 system-deps:
 	@missing=""; for p in $(DEB_PACKAGES); do \
 	  dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "install ok installed" || missing="$$missing $$p"; \
