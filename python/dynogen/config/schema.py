@@ -162,6 +162,26 @@ class Scenarios:
 
 
 @dataclass(frozen=True)
+class Supervisor:
+    overspeed_limit: float = spec("rad/s", 0.0, lo_open=True)
+    encoder_step_max: float = spec("rad/s", 0.0, lo_open=True)
+    frozen_speed_change: float = spec("rad/s", 0.0, lo_open=True)
+    deviation_limit: float = spec("rad/s", 0.0, lo_open=True)
+    deviation_time: float = spec("s", 0.0, 10.0)
+    reference_timeout: float = spec("s", 0.0, 1.0)
+    reference_step_max: float = spec("rad/s", 0.0, lo_open=True)
+    tracking_limit: float = spec("N*m", 0.0, lo_open=True)
+    tracking_time: float = spec("s", 0.0, 1.0)
+    shaft_torque_trip: float = spec("N*m", 0.0, lo_open=True)
+    controller_fault_time: float = spec("s", 0.0, 1.0)
+    dut_torque_step_max: float = spec("N*m", 0.0, lo_open=True)
+    enable_toggles_max: float = spec("1", 1.0, 1000.0)
+    enable_toggle_window: float = spec("s", 0.0, 10.0, lo_open=True)
+    lost_periods_max: float = spec("1", 1.0, 100.0)
+    ramp_time: float = spec("s", 0.0, 1.0, lo_open=True)
+
+
+@dataclass(frozen=True)
 class BenchConfig:
     """The whole validated bench configuration (one TOML file)."""
     vehicle: Vehicle
@@ -173,11 +193,12 @@ class BenchConfig:
     driver: Driver
     vcu: Vcu
     scenarios: Scenarios
+    supervisor: Supervisor
     source_text: str = field(default="", repr=False, compare=False)
 
 
 SECTION_TYPES: dict[str, type] = {
     "vehicle": Vehicle, "tyre": Tyre, "driveline": Driveline, "bench": Bench,
     "controller": Controller, "baselines": Baselines, "driver": Driver, "vcu": Vcu,
-    "scenarios": Scenarios,
+    "scenarios": Scenarios, "supervisor": Supervisor,
 }
