@@ -1,7 +1,8 @@
 """`dynogen` command line: models, simulate, codegen, verify, pil.
 
 Each subcommand lives in `dynogen.commands.<name>` with `register(subparsers)`;
-a command returns its exit status. Configuration errors exit with status 2.
+a command returns its exit status. Configuration errors exit with status 2; SIGINT and
+SIGTERM stop a command with 130 and 143 (`dynogen.commands.interrupts`).
 """
 from __future__ import annotations
 
@@ -30,6 +31,21 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from .commands import interrupts
+    try:
+        with interrupts.handled():
+            return _main(argv)
+    except interrupts.Interrupted as exc:
+        why = " (the process that started it ended)" if interrupts.orphaned() else ""
+        print(f"dynogen: interrupted by {exc.name}{why}; unfinished output removed",
+              file=sys.stderr)
+        return exc.exit_status
+    except KeyboardInterrupt:
+        print("dynogen: interrupted", file=sys.stderr)
+        return 130
+
+
+def _main(argv: list[str] | None) -> int:
     try:
         parser = build_parser()
     except RegistryError as exc:
@@ -47,6 +63,3 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:
         print(f"dynogen: {exc}", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
-        print("dynogen: interrupted", file=sys.stderr)
-        return 130

@@ -37,7 +37,9 @@ def register(subparsers) -> None:
                    help="registered model the image must run (default: the one it runs)")
     p.add_argument("--config", type=Path, default=None, metavar="FILE",
                    help="bench configuration TOML of the parameter limits (default: the "
-                        "shipped one)")
+                        "shipped one; only what differs from it)")
+    from .configuration import add_set_argument
+    add_set_argument(p)
     group = p.add_mutually_exclusive_group(required=True)
     group.add_argument("--out", type=Path, metavar="X.a2l", help="A2L file to write")
     group.add_argument("--check", type=Path, metavar="FILE",
@@ -50,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
     from ..a2l import A2lToolError, ImageError, inspect_image, stale_objects, write_a2l
     from ..a2l.elf_symbols import ElfError
     from ..a2l.link import a2ltool
-    from ..config import load_config
+    from .configuration import load
 
     if not args.elf.is_file():
         print(f"dynogen a2l: {args.elf}: no such file", file=sys.stderr)
@@ -82,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
                 print(f"stale: {line}")
             print(f"{args.check}: {'up to date' if not stale else f'{len(stale)} stale lines'}")
             return 1 if stale else 0
-        cfg = load_config(args.config)
+        cfg = load(args)
         _, count = write_a2l(args.elf, args.out, cfg, image.model)
     except (A2lToolError, subprocess.TimeoutExpired) as exc:
         print(f"dynogen a2l: {exc}", file=sys.stderr)

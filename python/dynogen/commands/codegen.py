@@ -30,7 +30,10 @@ def register(subparsers) -> None:
                         help="registered model to generate, or 'all' (default: snpi-rbf; "
                              "see `dynogen models`)")
     parser.add_argument("--config", metavar="FILE", default=None,
-                        help="bench configuration TOML (default: the shipped bench.toml)")
+                        help="bench configuration TOML, only what differs from the shipped "
+                             "bench.toml (default: the shipped bench.toml)")
+    from .configuration import add_set_argument
+    add_set_argument(parser)
     parser.add_argument("--precision", choices=("f64", "f32", "all"), default="all",
                         help="which variant to generate: f64 (float64_t), f32 (float32_t) "
                              "or all (both; default)")
@@ -43,18 +46,19 @@ def register(subparsers) -> None:
 def run(args) -> int:
     from dynogen import registry
     from dynogen.codegen import emit, generate
-    from dynogen.config import load_config
+    from . import configuration, interrupts
 
     try:
         models = registry.select(args.model or registry.DEFAULT)
     except registry.UnknownModel as exc:
         print(f"dynogen codegen: {exc}", file=sys.stderr)
         return 2
-    cfg = load_config(args.config)          # ConfigError -> exit 2 (cli.main)
+    cfg = configuration.load(args)          # ConfigError -> exit 2 (cli.main)
     precisions = generate.PRECISION_CHOICES[args.precision]
     try:
         result = generate.generate(cfg, models, precisions)
-        written = generate.write_files(result.files, args.out)
+        with interrupts.deferred():         # all files renamed into place, or none
+            written = generate.write_files(result.files, args.out)
     except generate.OutputError as exc:
         print(f"dynogen codegen: {exc}; nothing written", file=sys.stderr)
         return 1

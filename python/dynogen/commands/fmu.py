@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 from .. import registry
-from ..config import load_config
+from . import configuration
 
 
 def register(sub) -> None:
@@ -27,7 +27,9 @@ def register(sub) -> None:
     p.add_argument("--precision", default="f64", choices=("f64", "f32"),
                    help="the model's C precision (default: f64; f32 needs --fmi 3)")
     p.add_argument("--config", type=Path, default=None,
-                   help="bench configuration TOML (default: the shipped bench.toml)")
+                   help="bench configuration TOML, only what differs from the shipped "
+                        "bench.toml (default: the shipped bench.toml)")
+    configuration.add_set_argument(p)
     p.add_argument("--sources-only", action="store_true",
                    help="no binary: the importer compiles the sources (e.g. `fmpy compile`)")
     p.add_argument("--out", type=Path, required=True,
@@ -60,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
     if args.out.is_dir():
         err(f"--out {args.out} is a folder")
         return 2
-    cfg = load_config(args.config)
+    cfg = configuration.load(args)
     print(f"fmu: {model.name} ({args.precision}, FMI {args.fmi}) ...", file=sys.stderr,
           flush=True)
     try:

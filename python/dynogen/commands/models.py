@@ -22,7 +22,10 @@ def register(subparsers) -> None:
     parser.add_argument("--model", metavar="NAME", default="all",
                         help="one registered model, or all (default)")
     parser.add_argument("--config", metavar="FILE", default=None,
-                        help="bench configuration TOML (default: the shipped bench.toml)")
+                        help="bench configuration TOML, only what differs from the shipped "
+                             "bench.toml (default: the shipped bench.toml)")
+    from .configuration import add_set_argument
+    add_set_argument(parser)
     parser.add_argument("--json", action="store_true", help="machine-readable output")
     parser.set_defaults(run=run)
 
@@ -55,14 +58,14 @@ def _table(title: str, signals) -> list[str]:
 
 def run(args) -> int:
     from dynogen import registry
-    from dynogen.config import load_config
+    from .configuration import load
 
     try:
         models = registry.select(args.model)
     except registry.UnknownModel as exc:
         print(f"dynogen models: {exc}", file=sys.stderr)
         return 2
-    cfg = load_config(args.config)
+    cfg = load(args)
     if args.json:
         print(json.dumps([describe(m, cfg) for m in models], indent=2))
         return 0

@@ -6,7 +6,7 @@ import json
 import sys
 from pathlib import Path
 
-from ..config import load_config
+from . import configuration
 
 #: `--target all`: the configurations with an instruction-count target
 ALL_CONFIGS = (("cortex-m4f", "f32"), ("cortex-m7", "f64"), ("cortex-m7", "f32"))
@@ -47,7 +47,9 @@ def register(sub) -> None:
                         "(default 1.0: about 14,000 steps for a speed controller)")
     p.add_argument("--config", type=Path, default=None,
                    help="bench configuration TOML the reference uses (default: the shipped one); "
-                        "the C in --c-dir must have been generated from it")
+                        "the C in --c-dir must have been generated from it; only what "
+                        "differs from the shipped one")
+    configuration.add_set_argument(p)
     p.add_argument("--c-dir", type=Path, default=None,
                    help="folder of the generated model C (default: c_src/generated)")
     p.add_argument("--timeout", type=float, default=300.0,
@@ -114,6 +116,14 @@ def format_table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def _record_config(path: Path, record: dict) -> None:
+    """Add the configuration's record to a run's pil.json (written by run_pil)."""
+    if path.is_file():
+        report = json.loads(path.read_text())
+        report["config"] = record
+        path.write_text(json.dumps(report, indent=2) + "\n")
+
+
 def run(args: argparse.Namespace) -> int:
     from .. import registry
     from ..verify.pil import PilError, format_report, run_pil
@@ -125,7 +135,8 @@ def run(args: argparse.Namespace) -> int:
     except registry.UnknownModel as exc:
         print(f"dynogen pil: {exc}", file=sys.stderr)
         return 2
-    cfg = load_config(args.config)
+    cfg = configuration.load(args)
+    config_record = configuration.record(cfg, args)
     if not args.scale > 0.0 or not args.timeout > 0.0:
         print("dynogen pil: --scale and --timeout must be positive", file=sys.stderr)
         return 2
@@ -159,6 +170,7 @@ def run(args: argparse.Namespace) -> int:
                                  log=sys.stderr, enforce_targets=args.enforce_targets,
                                  model=model)
                 reports.append((report, folder))
+                _record_config(out / folder / "pil.json", config_record)
                 print(format_report(report))
             if not single:
                 rows = [summary(r, f) for r, f in reports]
@@ -166,7 +178,8 @@ def run(args: argparse.Namespace) -> int:
                     "runs": rows, "passed": all(r["passed"] for r in rows),
                     "equivalent": all(r["equivalent"] for r in rows),
                     "targets_met": all(r["targets_met"] for r in rows),
-                    "enforce_targets": args.enforce_targets}, indent=2) + "\n")
+                    "enforce_targets": args.enforce_targets, "config": config_record},
+                    indent=2) + "\n")
     except PilError as exc:
         print(f"dynogen pil: {exc}", file=sys.stderr)
         return 2

@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 
 from .. import mdf, registry
-from ..config import load_config
 from ..scenarios.definitions import SCENARIOS, build_scenario
+from . import configuration
 from .output import staged_output
 
 
@@ -34,7 +34,9 @@ def register(sub) -> None:
                    help="the controller's precision; f32: converted at its boundary, the "
                         "plant stays f64 (default: f64)")
     p.add_argument("--config", type=Path, default=None,
-                   help="bench configuration TOML (default: the shipped bench.toml)")
+                   help="bench configuration TOML, only what differs from the shipped "
+                        "bench.toml (default: the shipped bench.toml)")
+    configuration.add_set_argument(p)
     p.add_argument("--duration", type=float, default=None,
                    help="simulated seconds (default: the scenario's full length)")
     p.add_argument("--realtime", action="store_true",
@@ -139,7 +141,8 @@ def run(args: argparse.Namespace) -> int:
     if missing:
         err(f"--format {args.format}: {missing}")
         return 1
-    cfg = load_config(args.config)
+    cfg = configuration.load(args)
+    args.config_record = configuration.record(cfg, args)
     scenario = build_scenario(args.scenario, cfg)
     mode = "realtime" if args.realtime else ("profile" if args.profile else "run")
 
@@ -221,7 +224,8 @@ def _write(args, model, scenario, trace, facts, exe: Path, ts: float, started: f
         if args.format in ("mf4", "both"):
             mdf.write_traces(trace, out, "mf4", model, args.precision,
                              title=f"dynogen sil, {scenario.name}, {model.name} ({args.precision})")
-        (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+        (out / "metrics.json").write_text(
+            json.dumps({**metrics, "config": args.config_record}, indent=2) + "\n")
         phases["csv_written_s"] = time.perf_counter() - started
         if figures is not None:
             figures.wait()
@@ -229,5 +233,6 @@ def _write(args, model, scenario, trace, facts, exe: Path, ts: float, started: f
         facts["command_phases_s"] = phases
         facts["targets_met"] = all(t["met"] for t in metrics["targets"].values() if t["gated"])
         facts["command_wall_s"] = time.perf_counter() - started
+        facts["config_sha256"] = args.config_record["sha256"]
         (out / "sil.json").write_text(json.dumps(facts, indent=2) + "\n")
     return metrics

@@ -6,7 +6,6 @@ import json
 import sys
 from pathlib import Path
 
-from ..config import load_config
 from .. import registry
 from ..controller import ControllerRunner
 from ..scenarios.definitions import SCENARIOS, build_scenario
@@ -14,6 +13,7 @@ from ..scenarios.metrics import compare_controllers_text, compute_metrics
 from ..scenarios.plots import plot_trace
 from ..scenarios.simulate import simulate
 from .. import mdf
+from . import configuration
 from .output import staged_output
 
 
@@ -34,7 +34,9 @@ def register(sub) -> None:
                    help=f"dyno speed controller: a registered model of the speed-controller "
                         f"role (default: {registry.DEFAULT}; all: {', '.join(controllers)})")
     p.add_argument("--config", type=Path, default=None,
-                   help="bench configuration TOML (default: the shipped bench.toml)")
+                   help="bench configuration TOML, only what differs from the shipped "
+                        "bench.toml (default: the shipped bench.toml)")
+    configuration.add_set_argument(p)
     p.add_argument("--duration", type=float, default=None,
                    help="simulated seconds (default: the scenario's full length)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
@@ -44,7 +46,8 @@ def register(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    cfg = load_config(args.config)
+    cfg = configuration.load(args)
+    config_record = configuration.record(cfg, args)
     if args.duration is not None and not args.duration > 0.0:
         print(f"dynogen simulate: --duration {args.duration} must be positive", file=sys.stderr)
         return 2
@@ -67,7 +70,8 @@ def run(args: argparse.Namespace) -> int:
             metrics.update({"scenario": scenario.name, "controller": name})
             mdf.write_traces(trace, folder, args.format, name,
                              title=f"dynogen simulate, {scenario.name}, {name}")
-            (folder / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+            (folder / "metrics.json").write_text(
+                json.dumps({**metrics, "config": config_record}, indent=2) + "\n")
             if not args.no_plots:
                 plot_trace(trace, folder, f"{scenario.name}, {name}")
             results[name] = metrics

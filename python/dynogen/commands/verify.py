@@ -37,7 +37,10 @@ def register(subparsers) -> None:
                    help=f"registered model to verify, or 'all' (default: {registry.DEFAULT}; "
                         "see `dynogen models`)")
     p.add_argument("--config", metavar="FILE", type=Path, default=None,
-                   help="bench configuration TOML (default: the shipped bench.toml)")
+                   help="bench configuration TOML, only what differs from the shipped "
+                        "bench.toml (default: the shipped bench.toml)")
+    from .configuration import add_set_argument
+    add_set_argument(p)
     p.add_argument("--precision", choices=("f64", "f32", "all"), default="all",
                    help="which variant to verify (default: all)")
     p.add_argument("--c-dir", metavar="DIR", type=Path, default=None,
@@ -57,7 +60,7 @@ def register(subparsers) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from .. import registry
-    from ..config import load_config
+    from . import configuration
     from ..verify import cbuild
     from ..verify.report import write_report
     from ..verify.suite import Progress, verify
@@ -68,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
     except registry.UnknownModel as exc:
         print(f"dynogen verify: {exc}", file=sys.stderr)
         return 2
-    cfg = load_config(args.config)            # ConfigError -> exit 2 (cli.main)
+    cfg = configuration.load(args)            # ConfigError -> exit 2 (cli.main)
     if args.jobs is not None and args.jobs < 1:
         print(f"dynogen verify: --jobs {args.jobs} must be at least 1", file=sys.stderr)
         return 2
@@ -79,9 +82,14 @@ def run(args: argparse.Namespace) -> int:
     progress = Progress(True)
     try:
         with staged_output(args.out) as out:
-            result = verify(cfg, models, precisions, args.c_dir, args.quick, args.config,
+            # the worker processes read the configuration from a file: the merged one
+            merged = out / ".config.toml"
+            merged.write_text(cfg.source_text, encoding="utf-8")
+            result = verify(cfg, models, precisions, args.c_dir, args.quick, merged,
                             jobs=min(args.jobs, 6) if args.jobs else None,
                             strict_coverage=args.strict_coverage, progress=progress)
+            merged.unlink()
+            result.data["config"] = configuration.record(cfg, args)
             progress("writing verify.json, report.md and the figures")
             write_report(result, out)
     except cbuild.BuildError as exc:

@@ -1,70 +1,150 @@
 """Load a bench TOML file into `BenchConfig`, validating every entry.
 
-Errors name the key, the value found and what was expected; nothing is returned
-half-validated.
+Two ways in:
+- `parse_config(text, origin)`: one complete configuration (every section and key, each
+  entry stating its `source` or `assumed` reason), as the shipped `bench.toml` and the
+  texts campaigns derive from it.
+- `load_config(path, overrides)`: what a user writes. The file is layered over the
+  shipped configuration (`dynogen.config.layers`): it gives only the entries that differ,
+  each replacing the shipped entry whole; then each `section.key=value` override
+  replaces one value (in the shipped unit).
+
+Errors (`ConfigError`) name the file or `--set`, the key, the value found and what was
+expected; nothing is returned half-validated. The returned configuration's
+`source_text` is the one text that defines it: the shipped file, a file that gives
+every entry, or else the merged configuration written out (`tomlwrite`).
 """
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from dataclasses import fields
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable, Iterable
 
 from .schema import SECTION_TYPES, BenchConfig, ConfigError
+from . import layers
 
 DEFAULT_CONFIG_NAME = "bench.toml"
+
+#: longest text of a refused value quoted in a message
+QUOTE_CHARS = 80
 
 
 def default_config_text() -> str:
     return resources.files("dynogen.config").joinpath(DEFAULT_CONFIG_NAME).read_text("utf-8")
 
 
-def load_config(path: str | Path | None = None) -> BenchConfig:
-    """Read and validate a bench configuration; None loads the shipped default."""
-    if path is None:
-        text = default_config_text()
-        origin = f"<default {DEFAULT_CONFIG_NAME}>"
-    else:
-        try:
-            text = Path(path).read_text("utf-8")
-        except OSError as exc:
-            raise ConfigError(f"{path}: cannot read the configuration: {exc.strerror}") from exc
+def load_config(path: str | Path | None = None, overrides: Iterable[str] = ()) -> BenchConfig:
+    """Read and validate a bench configuration: the shipped default, with the file at
+    `path` (a partial configuration) layered over it, then the `section.key=value`
+    overrides (as given to `--set`). Neither: the shipped default itself."""
+    overrides = tuple(overrides or ())
+    if path is None and not overrides:
+        return parse_config(default_config_text(), f"<default {DEFAULT_CONFIG_NAME}>")
+    base_origin = f"<default {DEFAULT_CONFIG_NAME}>"
+    data = decode_toml(default_config_text(), base_origin)
+    origins = {(s, k): base_origin for s, table in data.items() for k in table}
+    parts = []
+    complete_text = None
+    if path is not None:
+        text = read_config_text(path)
         origin = str(path)
-    return parse_config(text, origin)
+        layer = decode_toml(text, origin)
+        complete = layers.merge(data, origins, layer, origin)
+        if complete and not overrides:
+            complete_text = text
+        parts.append(origin)
+    for item in overrides:
+        layers.apply_override(data, origins, item)
+    if overrides:
+        parts.append("--set")
+    from . import tomlwrite
+    text = complete_text if complete_text is not None else tomlwrite.dumps(data)
+    return _build(data, lambda s, k: origins[(s, k)], " + ".join(parts), text, complete=True)
+
+
+def read_config_text(path: str | Path) -> str:
+    """The text of a configuration file; ConfigError naming the file when it cannot be
+    read, is not UTF-8 or starts with a byte-order mark."""
+    try:
+        raw = Path(path).read_bytes()
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read the configuration: {exc.strerror or exc}") from exc
+    for bom, name in ((b"\xef\xbb\xbf", "UTF-8"), (b"\xff\xfe", "UTF-16 LE"), (b"\xfe\xff", "UTF-16 BE")):
+        if raw.startswith(bom):
+            raise ConfigError(f"{path}: starts with a {name} byte-order mark: a configuration "
+                              "is TOML in UTF-8 without a byte-order mark")
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw.count(b"\n", 0, exc.start) + 1
+        raise ConfigError(f"{path}: not UTF-8 text: byte 0x{raw[exc.start]:02x} at offset "
+                          f"{exc.start} (line {line}); a configuration is TOML in UTF-8") from exc
+
+
+def decode_toml(text: str, origin: str) -> dict:
+    """tomllib's reading of `text`; ConfigError naming `origin` and the offending line."""
+    if text.startswith("\ufeff"):
+        raise ConfigError(f"{origin}: starts with a byte-order mark: a configuration is TOML "
+                          "in UTF-8 without a byte-order mark")
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{origin}: not valid TOML: {exc}{_line_quote(text, str(exc))}") from exc
+    except RecursionError as exc:
+        raise ConfigError(f"{origin}: not valid TOML: values nested too deeply") from exc
+
+
+def _line_quote(text: str, message: str) -> str:
+    m = re.search(r"at line (\d+)", message)
+    if not m:
+        return ""
+    lines = text.splitlines()
+    n = int(m.group(1))
+    if not 1 <= n <= len(lines):
+        return ""
+    line = lines[n - 1].strip()
+    return f": {line if len(line) <= QUOTE_CHARS else line[:QUOTE_CHARS - 3] + '...'}"
+
+
+def _r(value: Any) -> str:
+    """repr of a value, cut (for messages)."""
+    try:
+        text = repr(value)
+    except RecursionError:
+        text = f"<{type(value).__name__} nested too deeply>"
+    return text if len(text) <= QUOTE_CHARS else text[:QUOTE_CHARS - 3] + "..."
 
 
 def parse_config(text: str, origin: str = "<config>") -> BenchConfig:
-    try:
-        raw = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{origin}: not valid TOML: {exc}") from exc
-    unknown = sorted(set(raw) - set(SECTION_TYPES))
-    if unknown:
-        raise ConfigError(f"{origin}: unknown section [{unknown[0]}]; expected one of "
-                          + ", ".join(f"[{s}]" for s in SECTION_TYPES))
+    """Validate one complete configuration text (every section and key given)."""
+    raw = decode_toml(text, origin)
+    layers.check_names(raw, origin)
+    return _build(raw, lambda s, k: origin, origin, text, complete=False)
+
+
+def _build(raw: dict, origin_of: Callable[[str, str], str], origin: str, text: str,
+           complete: bool) -> BenchConfig:
     sections = {}
     for name, cls in SECTION_TYPES.items():
         if name not in raw:
             raise ConfigError(f"{origin}: missing section [{name}]")
-        sections[name] = _parse_section(origin, name, cls, raw[name])
+        sections[name] = _parse_section(origin_of, origin, name, cls, raw[name])
     config = BenchConfig(**sections, source_text=text)
     _check_consistency(origin, config)
     return config
 
 
-def _parse_section(origin: str, section: str, cls: type, table: Any) -> Any:
+def _parse_section(origin_of, origin: str, section: str, cls: type, table: Any) -> Any:
     if not isinstance(table, dict):
         raise ConfigError(f"{origin}: [{section}] must be a table")
     expected = {f.name: f for f in fields(cls)}
-    unknown = sorted(set(table) - set(expected))
-    if unknown:
-        raise ConfigError(f"{origin}: unknown key {section}.{unknown[0]}; expected one of: "
-                          + ", ".join(expected))
     values = {}
     for key, fld in expected.items():
-        where = f"{origin}: {section}.{key}"
+        where = f"{origin_of(section, key) if key in table else origin}: {section}.{key}"
         if key not in table:
             raise ConfigError(f"{where} is missing (expected a value in {fld.metadata['unit']})")
         values[key] = _parse_entry(where, table[key], fld.metadata)
@@ -73,21 +153,24 @@ def _parse_section(origin: str, section: str, cls: type, table: Any) -> Any:
 
 def _parse_entry(where: str, entry: Any, meta: dict) -> Any:
     if not isinstance(entry, dict) or "value" not in entry or "unit" not in entry:
-        raise ConfigError(f"{where} = {entry!r}: expected an inline table "
+        raise ConfigError(f"{where} = {_r(entry)}: expected an inline table "
                           f"{{ value = ..., unit = \"{meta['unit']}\", source|assumed = \"...\" }}")
     extra = sorted(set(entry) - {"value", "unit", "source", "assumed"})
     if extra:
-        raise ConfigError(f"{where}: unknown field '{extra[0]}' (expected value, unit, source or assumed)")
+        raise ConfigError(f"{where}: unknown field {_r(extra[0])} (expected value, unit, source or assumed)")
     if ("source" in entry) == ("assumed" in entry):
         raise ConfigError(f"{where}: give exactly one of 'source' (where the value comes from) "
                           "or 'assumed' (why it was chosen)")
+    for name in ("source", "assumed"):
+        if name in entry and not isinstance(entry[name], str):
+            raise ConfigError(f"{where}: {name} = {_r(entry[name])}: expected a string")
     if entry["unit"] != meta["unit"]:
-        raise ConfigError(f"{where}: unit {entry['unit']!r} given, expected {meta['unit']!r}")
+        raise ConfigError(f"{where}: unit {_r(entry['unit'])} given, expected {meta['unit']!r}")
     value = entry["value"]
     kind = meta["kind"]
     if kind == "int":
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{where} = {value!r}: expected an integer")
+            raise ConfigError(f"{where} = {_r(value)}: expected an integer")
         _check_range(where, value, meta)
         return value
     if kind == "vector":
@@ -97,7 +180,7 @@ def _parse_entry(where: str, entry: Any, meta: dict) -> Any:
         return vec
     if kind == "matrix":
         if not isinstance(value, list) or not value:
-            raise ConfigError(f"{where} = {value!r}: expected a list of rows")
+            raise ConfigError(f"{where} = {_r(value)}: expected a list of rows")
         rows = tuple(_real_vector(f"{where}[{i}]", row) for i, row in enumerate(value))
         return rows
     return _real(where, value, meta)
@@ -105,8 +188,11 @@ def _parse_entry(where: str, entry: Any, meta: dict) -> Any:
 
 def _real(where: str, value: Any, meta: dict) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(f"{where} = {value!r}: expected a number")
-    value = float(value)
+        raise ConfigError(f"{where} = {_r(value)}: expected a number")
+    try:
+        value = float(value)
+    except OverflowError as exc:
+        raise ConfigError(f"{where} = {_r(value)}: too large for a float") from exc
     if math.isnan(value):
         raise ConfigError(f"{where} = nan: expected a number")
     _check_range(where, value, meta)
@@ -115,12 +201,18 @@ def _real(where: str, value: Any, meta: dict) -> float:
 
 def _real_vector(where: str, value: Any) -> tuple[float, ...]:
     if not isinstance(value, list) or not value:
-        raise ConfigError(f"{where} = {value!r}: expected a non-empty list of numbers")
+        raise ConfigError(f"{where} = {_r(value)}: expected a non-empty list of numbers")
     out = []
     for i, item in enumerate(value):
-        if isinstance(item, bool) or not isinstance(item, (int, float)) or not math.isfinite(item):
-            raise ConfigError(f"{where}[{i}] = {item!r}: expected a finite number")
-        out.append(float(item))
+        if isinstance(item, bool) or not isinstance(item, (int, float)):
+            raise ConfigError(f"{where}[{i}] = {_r(item)}: expected a finite number")
+        try:
+            item = float(item)
+        except OverflowError as exc:
+            raise ConfigError(f"{where}[{i}] = {_r(item)}: too large for a float") from exc
+        if not math.isfinite(item):
+            raise ConfigError(f"{where}[{i}] = {_r(item)}: expected a finite number")
+        out.append(item)
     return tuple(out)
 
 
@@ -129,9 +221,7 @@ def _check_range(where: str, value: float, meta: dict) -> None:
     low_bad = value <= lo if lo_open else value < lo
     if low_bad or value > hi:
         left = "(" if lo_open else "["
-        raise ConfigError(f"{where} = {value!r}: expected a value in {left}{lo}, {hi}]")
-
-
+        raise ConfigError(f"{where} = {_r(value)}: expected a value in {left}{lo}, {hi}]")
 def _check_consistency(origin: str, c: BenchConfig) -> None:
     def fail(msg: str) -> None:
         raise ConfigError(f"{origin}: {msg}")
