@@ -28,6 +28,7 @@ ENTRIES = (
     "dynogen.plant.vcu:MODEL",
     "dynogen.plant.drive_motor:MODEL",
     "dynogen.plant.bench:MODEL",
+    "dynogen.controller.supervisor:MODEL",
 )
 
 _extra: list[Model] = []

@@ -80,6 +80,7 @@ class Bench:
 @dataclass(frozen=True)
 class Controller:
     sample_time: float = spec("s", 0.0, 0.1, lo_open=True)
+    overrun_trip_count: int = spec("1", 1, 1000, kind="int")
     kp_initial: float = spec("N*m*s/rad", 0.0)
     ki_initial: float = spec("N*m/rad", 0.0)
     kp_min: float = spec("N*m*s/rad", 0.0)
@@ -110,6 +111,14 @@ class Controller:
     yield_admittance: float = spec("rad/(N*m*s)", 0.0, 1.0)
     yield_share: float = spec("1", 0.0, 0.05)
     yield_speed_floor: float = spec("rad/s", 0.0, 1000.0, lo_open=True)
+    # health of the SNPI-RBF's own state (snpi_rbf.state_healthy): bounds beyond which the
+    # network is reset to Table III's values; finite (an infinite bound would pass an inf)
+    health_ki_max: float = spec("N*m/rad", 0.0, 1e15, lo_open=True)
+    health_xi_max: float = spec("rad", 0.0, 1e15, lo_open=True)
+    health_rbf_input_max: float = spec("1", 0.0, 1e15, lo_open=True)
+    health_weight_max: float = spec("1", 0.0, 1e15, lo_open=True)
+    health_width_max: float = spec("1", 0.0, 1e15, lo_open=True)
+    health_centre_max: float = spec("1", 0.0, 1e15, lo_open=True)
 
 
 @dataclass(frozen=True)
@@ -179,6 +188,7 @@ class Supervisor:
     enable_toggle_window: float = spec("s", 0.0, 10.0, lo_open=True)
     lost_periods_max: float = spec("1", 1.0, 100.0)
     ramp_time: float = spec("s", 0.0, 1.0, lo_open=True)
+    shaft_torque_rating: float = spec("N*m", 0.0, lo_open=True)
 
 
 @dataclass(frozen=True)

@@ -137,6 +137,7 @@ STATE = (
     Signal("t_dyno", unit="N*m", doc="dyno air-gap torque (lag state)"),
     Signal("count", doc="encoder count at the end of the last sample (an integer)"),
     Signal("omega_meas", unit="rad/s", doc="encoder speed of the last sample"),
+    Signal("t_shaft", unit="N*m", doc="shaft torque at the end of the last sample (the torque sensor)"),
 )
 
 
@@ -176,7 +177,8 @@ def params_from_config(cfg) -> dict:
 def initial_state(p: dict, ops) -> dict:
     """Both shafts at omega_initial, no twist, no dyno torque, the encoder at its zero."""
     s = initial_bench_state(p["omega_initial"], 0.0, ops)
-    return dict(s._asdict(), count=ops.const(0.0), omega_meas=s.omega_m)  # floor(0 / q) = 0
+    return dict(s._asdict(), count=ops.const(0.0), omega_meas=s.omega_m,  # floor(0 / q) = 0
+                t_shaft=shaft_torque(s, ParamView.of(p), ops))
 
 
 def step(state: dict, inputs: dict, p: dict, ops) -> tuple[dict, dict]:
@@ -190,9 +192,10 @@ def step(state: dict, inputs: dict, p: dict, ops) -> tuple[dict, dict]:
         s = advance(s, t_dm, cmd, rows[4 * j:4 * j + 4], theta_row, pv, ops, limited)
     count = encoder_count(s.theta_d, pv, ops)
     omega_meas = measured_speed(count, state["count"], pv, ops)
-    new = dict(s._asdict(), count=count, omega_meas=omega_meas)
+    t_shaft = shaft_torque(s, pv, ops)
+    new = dict(s._asdict(), count=count, omega_meas=omega_meas, t_shaft=t_shaft)
     out = {"omega_m": s.omega_m, "omega_d": s.omega_d, "t_dyno": s.t_dyno,
-           "t_shaft": shaft_torque(s, pv, ops), "omega_meas": omega_meas}
+           "t_shaft": t_shaft, "omega_meas": omega_meas}
     return new, out
 
 

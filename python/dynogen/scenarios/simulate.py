@@ -16,7 +16,12 @@ steps, so a C loop of them computes the same bits):
                reference or the generated C), with the encoder speed of the previous
                sample; they take the signals they declare of omega_ref, domega_ref,
                omega_meas, fx_max, load_model and enable;
-  5. bench_l/_r the bench sides over the sample in plant sub-steps, and the encoder.
+  5. sup_l/_r  the safety supervisors (`controller.supervisor`): the controller's
+               command passes to the dyno unchanged until a trip, then the safe state;
+  6. bench_l/_r the bench sides over the sample in plant sub-steps, and the encoder.
+`FAULT_SCHEDULE` is the same loop with fault injectors (`faults.injector`) at the DM
+commands, on the links to the dyno controllers and before the dynos; with no fault they
+pass every value through, and `SCHEDULE` is that schedule without them.
 A source "inst.signal" is the output of an instance earlier in the same sample,
 "inst.signal@prev" its output of the previous sample: every such output is named like
 a state element of its model and equal to it (`plant.dvrrt`, `plant.bench`), so after
@@ -35,6 +40,7 @@ import numpy as np
 from .. import registry
 from ..config import BenchConfig
 from ..model import params_in
+from ..faults import injector
 from ..ops import FLOAT64
 from .definitions import Scenario
 
@@ -42,7 +48,7 @@ SIDES = ("l", "r")
 WHEELS = ("fl", "fr", "rl", "rr")
 SIDE_SIGNALS = ("omega_ref", "domega_ref", "omega_dm", "omega_dyno", "omega_meas", "T_dm",
                 "T_shaft", "T_theory", "T_model", "T_cmd", "T_dyno", "kp", "ki", "dydu",
-                "inertia_torque", "adhesion_torque", "status")
+                "inertia_torque", "adhesion_torque", "status", "fault", "safe")
 WHEEL_SIGNALS = ("Fz", "Fx", "Fy", "lambda", "alpha", "mu")
 COLUMNS = (("t", "x", "y", "y_ref", "psi", "vx", "vy", "r", "delta", "pedal", "v_ref")
            + tuple(f"{s}_{side}" for s in SIDE_SIGNALS for side in SIDES)
@@ -50,30 +56,90 @@ COLUMNS = (("t", "x", "y", "y_ref", "psi", "vx", "vy", "r", "delta", "pedal", "v
 
 #: the model of a speed-controller instance (the controller the run is made with)
 CONTROLLER = "speed-controller"
-#: the models of the plant instances
-PLANT_MODELS = {"vcu": "vcu", "dm_l": "drive-motor", "dm_r": "drive-motor", "dvrrt": "dvrrt",
-                "bench_l": "bench", "bench_r": "bench"}
+
+def _link_inputs(side: str) -> dict:
+    """What reaches a side's dyno controller: the references of the real-time model, its
+    timestamp, the encoder speed of the previous sample, the enable line and the control
+    periods since the last step (the channels of `faults.injector.LINK`)."""
+    return {"omega_meas": f"bench_{side}.omega_meas@prev", "omega_ref": f"dvrrt.omega_ref_{side}",
+            "domega_ref": f"dvrrt.domega_ref_{side}", "fx_max": f"dvrrt.fx_max_{side}",
+            "load_model": f"dvrrt.load_model_{side}", "ref_time": "dvrrt.time",
+            "enable": 1.0, "periods": 1.0}
 
 
 def _controller_inputs(side: str) -> dict:
-    return {"omega_ref": f"dvrrt.omega_ref_{side}", "domega_ref": f"dvrrt.domega_ref_{side}",
-            "omega_meas": f"bench_{side}.omega_meas@prev", "fx_max": f"dvrrt.fx_max_{side}",
-            "load_model": f"dvrrt.load_model_{side}", "enable": 1.0}
+    return {name: f"link_{side}.{name}"
+            for name in ("omega_ref", "domega_ref", "omega_meas", "fx_max", "load_model", "enable")}
 
 
-#: one control sample: (instance, model, {input: source}) in the order they are stepped
-SCHEDULE = (
+def _supervisor_inputs(side: str) -> dict:
+    return {"omega_ref": f"link_{side}.omega_ref", "ref_time": f"link_{side}.ref_time",
+            "omega_meas": f"link_{side}.omega_meas", "torque_cmd": f"ctrl_{side}.torque_cmd",
+            "ctrl_status": f"ctrl_{side}.status", "t_dyno": f"bench_{side}.t_dyno@prev",
+            "t_shaft": f"bench_{side}.t_shaft@prev", "t_dm": f"dm_{side}.torque",
+            "enable": f"link_{side}.enable", "periods": f"link_{side}.periods", "reset": 0.0}
+
+
+def _side(side: str) -> tuple:
+    return (
+        (f"link_{side}", "fault-link", _link_inputs(side)),
+        (f"ctrl_{side}", CONTROLLER, _controller_inputs(side)),
+        (f"sup_{side}", "supervisor", _supervisor_inputs(side)),
+        (f"dyno_{side}", "fault-dyno", {"torque_cmd": f"sup_{side}.torque_cmd"}),
+        (f"bench_{side}", "bench", {"t_dm": f"dm_{side}.torque",
+                                    "torque_cmd": f"dyno_{side}.torque_cmd"}),
+    )
+
+
+#: one control sample with the fault injectors in place (`faults.injector`): at the DM
+#: commands (dut_*), on the links to the dyno controllers (link_*) and between the
+#: supervisors and the dynos (dyno_*); (instance, model, {input: source}) in step order
+FAULT_SCHEDULE = (
     ("vcu", "vcu", {"pedal": "dvrrt.pedal@prev", "delta": "dvrrt.delta@prev",
                     "vx": "dvrrt.vx@prev", "yaw_rate": "dvrrt.r@prev",
                     "slip_fl": "dvrrt.slip_fl@prev", "slip_fr": "dvrrt.slip_fr@prev"}),
-    ("dm_l", "drive-motor", {"torque_cmd": "vcu.torque_cmd_l", "omega": "bench_l.omega_m@prev"}),
-    ("dm_r", "drive-motor", {"torque_cmd": "vcu.torque_cmd_r", "omega": "bench_r.omega_m@prev"}),
+    ("dut_l", "fault-dut", {"torque_cmd": "vcu.torque_cmd_l"}),
+    ("dut_r", "fault-dut", {"torque_cmd": "vcu.torque_cmd_r"}),
+    ("dm_l", "drive-motor", {"torque_cmd": "dut_l.torque_cmd", "omega": "bench_l.omega_m@prev"}),
+    ("dm_r", "drive-motor", {"torque_cmd": "dut_r.torque_cmd", "omega": "bench_r.omega_m@prev"}),
     ("dvrrt", "dvrrt", {"t_dm_l": "dm_l.torque", "t_dm_r": "dm_r.torque"}),
-    ("ctrl_l", CONTROLLER, _controller_inputs("l")),
-    ("bench_l", "bench", {"t_dm": "dm_l.torque", "torque_cmd": "ctrl_l.torque_cmd"}),
-    ("ctrl_r", CONTROLLER, _controller_inputs("r")),
-    ("bench_r", "bench", {"t_dm": "dm_r.torque", "torque_cmd": "ctrl_r.torque_cmd"}),
-)
+) + _side("l") + _side("r")
+
+
+def without(schedule: tuple, models) -> tuple:
+    """The schedule with the instances of `models` left out and their outputs wired
+    through: a reader of "inst.signal" reads the source of inst's input of that name
+    (the injectors pass their channels through, so the values are the same bits)."""
+    through: dict[str, object] = {}
+    out = []
+    for inst, model, wiring in schedule:
+        wiring = {name: through.get(src, src) if isinstance(src, str) else src
+                  for name, src in wiring.items()}
+        if model in models:
+            through.update({f"{inst}.{name}": src for name, src in wiring.items()})
+        else:
+            out.append((inst, model, wiring))
+    return tuple(out)
+
+
+#: one control sample: (instance, model, {input: source}) in the order they are stepped
+#: (the full schedule without its injectors)
+SCHEDULE = without(FAULT_SCHEDULE, set(injector.MODELS))
+
+
+def instance_models(schedule=SCHEDULE) -> dict[str, str]:
+    """The model of every plant-side instance of a schedule (all but the speed controllers)."""
+    return {inst: model for inst, model, _w in schedule if model != CONTROLLER}
+
+
+#: the models of the plant-side instances of SCHEDULE
+PLANT_MODELS = instance_models()
+
+
+def model_named(name: str):
+    """A model of a schedule: a registered one, or a fault injector."""
+    return injector.MODELS.get(name) or registry.get(name)
+
 
 _SIDE_SOURCES = {
     "omega_ref": "dvrrt.omega_ref_{s}", "domega_ref": "dvrrt.domega_ref_{s}",
@@ -83,7 +149,7 @@ _SIDE_SOURCES = {
     "T_model": "dvrrt.load_model_{s}", "T_cmd": "ctrl_{s}.torque_cmd", "T_dyno": "bench_{s}.t_dyno",
     "kp": "ctrl_{s}.kp", "ki": "ctrl_{s}.ki", "dydu": "ctrl_{s}.dydu",
     "inertia_torque": "ctrl_{s}.inertia_torque", "adhesion_torque": "ctrl_{s}.adhesion_torque",
-    "status": "ctrl_{s}.status",
+    "status": "ctrl_{s}.status", "fault": "sup_{s}.fault", "safe": "sup_{s}.safe",
 }
 _WHEEL_SOURCES = {"Fz": "fz", "Fx": "fx", "Fy": "fy", "lambda": "slip", "alpha": "alpha", "mu": "mu"}
 
@@ -125,10 +191,10 @@ class ModelRunner:
 
 
 def plant_params(instance: str, cfg: BenchConfig, scenario: Scenario) -> dict:
-    """The parameters of a plant instance of `SCHEDULE` in a scenario: the model's
-    `scenario_params(cfg, scenario)` where it has scenario data (dvrrt, bench), else its
-    `params_from_config(cfg)`."""
-    model = registry.get(PLANT_MODELS[instance])
+    """The parameters of a plant-side instance of `FAULT_SCHEDULE` in a scenario: the
+    model's `scenario_params(cfg, scenario)` where it has scenario data (dvrrt, bench),
+    else its `params_from_config(cfg)` (the injectors': no fault)."""
+    model = model_named(instance_models(FAULT_SCHEDULE)[instance])
     module = sys.modules[model.step.__module__]
     scenario_params = getattr(module, "scenario_params", None)
     return scenario_params(cfg, scenario) if scenario_params else model.params_from_config(cfg)
@@ -145,24 +211,29 @@ def _source(src):
 
 def simulate(scenario: Scenario, cfg: BenchConfig, make_controller: Callable[[str], object],
              duration: float | None = None, progress: bool = False,
-             make_plant: Callable[[str, object, dict], object] | None = None) -> Trace:
+             make_plant: Callable[[str, object, dict], object] | None = None,
+             schedule: tuple = SCHEDULE, params: dict[str, dict] | None = None) -> Trace:
     """Run `scenario` with one controller per side from `make_controller(side)`.
 
     make_plant(instance, model, params): the runner of a plant instance (default
     `ModelRunner`, the Python reference); any object with `step(**signals) -> outputs`
     and, after construction, `state` (a dict of the reset state) will do, e.g. the
-    generated C of the model."""
+    generated C of the model. schedule: SCHEDULE, or FAULT_SCHEDULE with its injectors;
+    params: instance -> parameters in place of `plant_params` (a fault case's injectors)."""
     ts = cfg.controller.sample_time
     n_steps = int(round((duration if duration is not None else scenario.duration) / ts))
     make_plant = make_plant or (lambda inst, model, params: ModelRunner(model, params))
-    runners = {inst: make_plant(inst, registry.get(PLANT_MODELS[inst]),
-                                plant_params(inst, cfg, scenario)) for inst in PLANT_MODELS}
+    given = params or {}
+    plant = instance_models(schedule)
+    runners = {inst: make_plant(inst, model_named(plant[inst]),
+                                given[inst] if inst in given else plant_params(inst, cfg, scenario))
+               for inst in plant}
     runners.update({f"ctrl_{side}": make_controller(side) for side in SIDES})
     # previous sample's outputs: after reset, the producers' state (module docstring)
-    prev = {inst: dict(runners[inst].state) for inst in PLANT_MODELS}
+    prev = {inst: dict(runners[inst].state) for inst in plant}
     cur: dict[str, dict] = {}
     plan = [(inst, runners[inst], [(name, _source(src)) for name, src in wiring.items()])
-            for inst, _model, wiring in SCHEDULE]
+            for inst, _model, wiring in schedule]
     # the columns read per (instance, sample) group in one itemgetter call, then put in order
     groups: dict[tuple[str, bool], list[str]] = {}
     where_in_row = []

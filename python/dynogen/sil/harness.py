@@ -187,20 +187,21 @@ def pair_units(instances: list, reads: dict[str, set[str]]) -> list[Unit]:
     return units
 
 
-def plan(controller: Model, precision: str, params: dict[str, dict], pairs: bool = True) -> Plan:
-    """The plan of a run: `params` maps every instance of `SCHEDULE` to its SI
-    parameters (`sim.plant_params`, the controller's `params_from_config`); `pairs`:
-    step the sides as pairs (`pair_units`), else every instance alone."""
+def plan(controller: Model, precision: str, params: dict[str, dict], pairs: bool = True,
+         schedule: tuple = sim.SCHEDULE) -> Plan:
+    """The plan of a run: `params` maps every instance of the schedule (`sim.SCHEDULE`,
+    or `sim.FAULT_SCHEDULE` with its injectors) to its SI parameters (`sim.plant_params`,
+    the controller's `params_from_config`); `pairs`: step the sides as pairs
+    (`pair_units`), else every instance alone."""
     if precision not in controller.precisions:
         raise PlanError(f"{controller.name} is not generated in {precision}")
     instances: dict[str, Instance] = {}
     offset = 0
-    from .. import registry
-    for name, model_name, _wiring in sim.SCHEDULE:
+    for name, model_name, _wiring in schedule:
         if model_name == sim.CONTROLLER:
             model, p = controller, precision
         else:
-            model = registry.get(model_name)
+            model = sim.model_named(model_name)
             p = "f64"
         if p not in model.precisions:
             raise PlanError(f"model {model.name} is not generated in {p}")
@@ -235,7 +236,7 @@ def plan(controller: Model, precision: str, params: dict[str, dict], pairs: bool
         return f"O_{inst}.{signal}", ctype
 
     stepped: set[str] = set()
-    for name, _model, wiring in sim.SCHEDULE:
+    for name, _model, wiring in schedule:
         inst = instances[name]
         for sig in inst.layout.input_names:
             if sig not in wiring:
