@@ -54,6 +54,7 @@ def run(args: argparse.Namespace) -> int:
     from ..a2l.link import a2ltool
     from .configuration import load
 
+    cfg = load(args)            # a bad --config/--set is refused before any work
     if not args.elf.is_file():
         print(f"dynogen a2l: {args.elf}: no such file", file=sys.stderr)
         return 2
@@ -84,7 +85,6 @@ def run(args: argparse.Namespace) -> int:
                 print(f"stale: {line}")
             print(f"{args.check}: {'up to date' if not stale else f'{len(stale)} stale lines'}")
             return 1 if stale else 0
-        cfg = load(args)
         _, count = write_a2l(args.elf, args.out, cfg, image.model)
     except (A2lToolError, subprocess.TimeoutExpired) as exc:
         print(f"dynogen a2l: {exc}", file=sys.stderr)

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import struct
 import sys
 from pathlib import Path
 
@@ -116,6 +117,17 @@ def format_table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def _vectors_problem(vs, model) -> str | None:
+    """Why a vector file read from --vectors cannot drive `model` (None: it can)."""
+    names = tuple(s.name for s in model.inputs)
+    if sorted(vs.names) != sorted(names):
+        return (f"the file has the columns {', '.join(vs.names) or '(none)'}; model "
+                f"{model.name} takes {', '.join(names)}")
+    if vs.n_steps == 0:
+        return "the file holds no steps"
+    return None
+
+
 def _record_config(path: Path, record: dict) -> None:
     """Add the configuration's record to a run's pil.json (written by run_pil)."""
     if path.is_file():
@@ -156,9 +168,14 @@ def run(args: argparse.Namespace) -> int:
                 vector_sets[m.name], _ = read_vectors(args.vectors)
             else:
                 vector_sets[m.name] = generate_vectors(m, cfg, seed=args.seed, scale=args.scale)
-    except (OSError, FormatError) as exc:
-        print(f"dynogen pil: cannot read the vectors: {exc}", file=sys.stderr)
+    except (OSError, FormatError, ValueError, struct.error) as exc:
+        print(f"dynogen pil: cannot read the vectors {args.vectors}: {exc}", file=sys.stderr)
         return 2
+    if args.vectors is not None:
+        problem = _vectors_problem(vector_sets[models[0].name], models[0])
+        if problem:
+            print(f"dynogen pil: --vectors {args.vectors}: {problem}", file=sys.stderr)
+            return 2
     single = len(runs) == 1
     reports = []
     try:

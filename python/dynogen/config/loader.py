@@ -16,6 +16,7 @@ every entry, or else the merged configuration written out (`tomlwrite`).
 """
 from __future__ import annotations
 
+import functools
 import math
 import re
 import tomllib
@@ -25,7 +26,7 @@ from pathlib import Path
 from typing import Any, Callable, Iterable
 
 from .schema import SECTION_TYPES, BenchConfig, ConfigError
-from . import layers
+from . import layers, tomlwrite
 
 DEFAULT_CONFIG_NAME = "bench.toml"
 
@@ -44,16 +45,23 @@ def load_config(path: str | Path | None = None, overrides: Iterable[str] = ()) -
     overrides = tuple(overrides or ())
     if path is None and not overrides:
         return parse_config(default_config_text(), f"<default {DEFAULT_CONFIG_NAME}>")
+    text = None if path is None else read_config_text(path)
+    return parse_layered(text, str(path), overrides)
+
+
+def parse_layered(text: str | None, origin: str = "<config>",
+                  overrides: Iterable[str] = ()) -> BenchConfig:
+    """Validate a partial configuration `text` (None: none) layered over the shipped
+    one, then the `section.key=value` overrides."""
+    overrides = tuple(overrides or ())
     base_origin = f"<default {DEFAULT_CONFIG_NAME}>"
-    data = decode_toml(default_config_text(), base_origin)
+    # entries are replaced whole, never changed in place: a copy of each section will do
+    data = {s: dict(table) for s, table in _default_data(default_config_text()).items()}
     origins = {(s, k): base_origin for s, table in data.items() for k in table}
     parts = []
     complete_text = None
-    if path is not None:
-        text = read_config_text(path)
-        origin = str(path)
-        layer = decode_toml(text, origin)
-        complete = layers.merge(data, origins, layer, origin)
+    if text is not None:
+        complete = layers.merge(data, origins, decode_toml(text, origin), origin)
         if complete and not overrides:
             complete_text = text
         parts.append(origin)
@@ -61,9 +69,15 @@ def load_config(path: str | Path | None = None, overrides: Iterable[str] = ()) -
         layers.apply_override(data, origins, item)
     if overrides:
         parts.append("--set")
-    from . import tomlwrite
-    text = complete_text if complete_text is not None else tomlwrite.dumps(data)
-    return _build(data, lambda s, k: origins[(s, k)], " + ".join(parts), text, complete=True)
+    # the text is written once every entry is valid (a refused value may not be writable)
+    merged = (lambda: complete_text) if complete_text is not None else (lambda: tomlwrite.dumps(data))
+    return _build(data, lambda s, k: origins[(s, k)], " + ".join(parts) or base_origin,
+                  merged)
+
+
+@functools.lru_cache(maxsize=2)
+def _default_data(text: str) -> dict:
+    return decode_toml(text, f"<default {DEFAULT_CONFIG_NAME}>")
 
 
 def read_config_text(path: str | Path) -> str:
@@ -73,15 +87,21 @@ def read_config_text(path: str | Path) -> str:
         raw = Path(path).read_bytes()
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read the configuration: {exc.strerror or exc}") from exc
+    return decode_config_bytes(raw, str(path))
+
+
+def decode_config_bytes(raw: bytes, origin: str) -> str:
+    """The text of a configuration's bytes; ConfigError naming `origin` when they are not
+    UTF-8 or start with a byte-order mark."""
     for bom, name in ((b"\xef\xbb\xbf", "UTF-8"), (b"\xff\xfe", "UTF-16 LE"), (b"\xfe\xff", "UTF-16 BE")):
         if raw.startswith(bom):
-            raise ConfigError(f"{path}: starts with a {name} byte-order mark: a configuration "
+            raise ConfigError(f"{origin}: starts with a {name} byte-order mark: a configuration "
                               "is TOML in UTF-8 without a byte-order mark")
     try:
         return raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         line = raw.count(b"\n", 0, exc.start) + 1
-        raise ConfigError(f"{path}: not UTF-8 text: byte 0x{raw[exc.start]:02x} at offset "
+        raise ConfigError(f"{origin}: not UTF-8 text: byte 0x{raw[exc.start]:02x} at offset "
                           f"{exc.start} (line {line}); a configuration is TOML in UTF-8") from exc
 
 
@@ -95,10 +115,14 @@ def decode_toml(text: str, origin: str) -> dict:
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{origin}: not valid TOML: {exc}{_line_quote(text, str(exc))}") from exc
     except RecursionError as exc:
-        raise ConfigError(f"{origin}: not valid TOML: values nested too deeply") from exc
+        lines = text.splitlines() or [""]
+        n = max(range(len(lines)), key=lambda i: lines[i].count("[") + lines[i].count("{")) + 1
+        raise ConfigError(f"{origin}: not valid TOML: values nested too deeply (at line {n})"
+                          f"{_line_quote(text, f'at line {n}')}") from exc
 
 
 def _line_quote(text: str, message: str) -> str:
+    """The key and text of the line a TOML error points at (tomllib names neither)."""
     m = re.search(r"at line (\d+)", message)
     if not m:
         return ""
@@ -107,7 +131,17 @@ def _line_quote(text: str, message: str) -> str:
     if not 1 <= n <= len(lines):
         return ""
     line = lines[n - 1].strip()
-    return f": {line if len(line) <= QUOTE_CHARS else line[:QUOTE_CHARS - 3] + '...'}"
+    quoted = line if len(line) <= QUOTE_CHARS else line[:QUOTE_CHARS - 3] + "..."
+    key = re.match(r"([A-Za-z0-9_.\-]+)\s*=", line)
+    if not key:
+        return f": {quoted}"
+    table = ""
+    for before in reversed(lines[:n - 1]):
+        header = re.match(r"\s*\[\s*([A-Za-z0-9_.\-]+)\s*\]", before)
+        if header:
+            table = header.group(1) + "."
+            break
+    return f": {table}{key.group(1)} (line {n}: {quoted})"
 
 
 def _r(value: Any) -> str:
@@ -123,17 +157,17 @@ def parse_config(text: str, origin: str = "<config>") -> BenchConfig:
     """Validate one complete configuration text (every section and key given)."""
     raw = decode_toml(text, origin)
     layers.check_names(raw, origin)
-    return _build(raw, lambda s, k: origin, origin, text, complete=False)
+    return _build(raw, lambda s, k: origin, origin, lambda: text)
 
 
-def _build(raw: dict, origin_of: Callable[[str, str], str], origin: str, text: str,
-           complete: bool) -> BenchConfig:
+def _build(raw: dict, origin_of: Callable[[str, str], str], origin: str,
+           text: Callable[[], str]) -> BenchConfig:
     sections = {}
     for name, cls in SECTION_TYPES.items():
         if name not in raw:
             raise ConfigError(f"{origin}: missing section [{name}]")
         sections[name] = _parse_section(origin_of, origin, name, cls, raw[name])
-    config = BenchConfig(**sections, source_text=text)
+    config = BenchConfig(**sections, source_text=text())
     _check_consistency(origin, config)
     return config
 

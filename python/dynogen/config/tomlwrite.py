@@ -9,27 +9,24 @@ names a configuration.
 """
 from __future__ import annotations
 
+import datetime
 import math
+import re
 from typing import Any
 
 FIELD_ORDER = ("value", "unit", "source", "assumed")
 
 
+_ESCAPE = re.compile(r'["\\\x00-\x08\x0a-\x1f\x7f]')
+
+
+def _escape(m: re.Match) -> str:
+    ch = m.group(0)
+    return {'"': '\\"', "\\": "\\\\"}.get(ch) or f"\\u{ord(ch):04X}"
+
+
 def _string(s: str) -> str:
-    out = []
-    for ch in s:
-        code = ord(ch)
-        if ch == '"':
-            out.append('\\"')
-        elif ch == "\\":
-            out.append("\\\\")
-        elif ch == "\t":
-            out.append(ch)
-        elif code < 0x20 or code == 0x7F:
-            out.append(f"\\u{code:04X}")
-        else:
-            out.append(ch)
-    return '"' + "".join(out) + '"'
+    return '"' + _ESCAPE.sub(_escape, s) + '"'
 
 
 def value_text(v: Any) -> str:
@@ -47,6 +44,8 @@ def value_text(v: Any) -> str:
         return _string(v)
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(value_text(x) for x in v) + "]"
+    if isinstance(v, (datetime.date, datetime.time)):        # datetime is a date
+        return v.isoformat()
     if isinstance(v, dict):
         keys = [k for k in FIELD_ORDER if k in v] + sorted(k for k in v if k not in FIELD_ORDER)
         return "{ " + ", ".join(f"{k} = {value_text(v[k])}" for k in keys) + " }"
