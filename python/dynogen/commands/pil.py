@@ -169,7 +169,11 @@ def run(args: argparse.Namespace) -> int:
             else:
                 vector_sets[m.name] = generate_vectors(m, cfg, seed=args.seed, scale=args.scale)
     except (OSError, FormatError, ValueError, struct.error) as exc:
-        print(f"dynogen pil: cannot read the vectors {args.vectors}: {exc}", file=sys.stderr)
+        msg = ("the header announces more than the file holds (truncated?)"
+               if isinstance(exc, struct.error) else str(exc))
+        if args.vectors is not None and not msg.startswith(str(args.vectors)):
+            msg = f"{args.vectors}: {msg}"
+        print(f"dynogen pil: cannot read the vectors: {msg}", file=sys.stderr)
         return 2
     if args.vectors is not None:
         problem = _vectors_problem(vector_sets[models[0].name], models[0])
