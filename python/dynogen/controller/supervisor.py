@@ -105,10 +105,10 @@ OUTPUTS = (
 )
 STATE = (
     Signal("primed", doc="1 once a sample has been seen (the previous values below are valid)"),
-    Signal("omega_meas_prev", unit="rad/s", doc="encoder speed of the last sample (finite)"),
-    Signal("omega_ref_prev", unit="rad/s", doc="reference of the last sample (finite)"),
+    Signal("omega_meas_prev", unit="rad/s", doc="last finite encoder speed"),
+    Signal("omega_ref_prev", unit="rad/s", doc="last finite reference"),
     Signal("ref_time_prev", unit="s", doc="newest reference timestamp seen (finite)"),
-    Signal("t_dm_prev", unit="N*m", doc="DM torque of the last sample (finite)"),
+    Signal("t_dm_prev", unit="N*m", doc="last finite DM torque"),
     Signal("enable_prev", doc="enable line of the last sample, 0 or 1"),
     Signal("frozen_change", unit="rad/s",
            doc="speed change the torques imply since the encoder reading last changed"),
@@ -290,7 +290,9 @@ def step(state: dict, inputs: dict, p: dict, ops) -> tuple[dict, dict]:
         fault = fault + latches[latch] * c(float(value))
 
     new_state = {
-        "primed": one, "omega_meas_prev": om, "omega_ref_prev": clean["omega_ref"],
+        "primed": one,
+        "omega_meas_prev": ops.where(ok["omega_meas"], om, s["omega_meas_prev"]),
+        "omega_ref_prev": ops.where(ok["omega_ref"], clean["omega_ref"], s["omega_ref_prev"]),
         "ref_time_prev": ops.where(fresh, clean["ref_time"], s["ref_time_prev"]),
         "t_dm_prev": ops.where(ok["t_dm"], clean["t_dm"], s["t_dm_prev"]), "enable_prev": enable_now,
         "frozen_change": frozen_change, "deviation_count": deviation_count,

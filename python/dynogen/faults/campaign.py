@@ -12,8 +12,8 @@ A case's figures, on the faulted side:
   peaks         |T_dyno|, |omega_dyno - omega_ref| and |T_shaft| from k0 until safe,
                 or to the end of the observation for a warning;
   passed        detected within latency_max, peak shaft torque <= its rating, peak dyno
-                torque <= its limit, and for a trip the dyno safe within ramp_time of
-                the detection (plus one sample).
+                torque <= its limit, and after a trip the dyno safe within ramp_time of
+                the first trip bit (plus one sample).
 """
 from __future__ import annotations
 
@@ -81,6 +81,7 @@ def measure(trace, fault: catalogue.Fault | None, k0: int, cfg) -> dict:
         "bits": names_of(int(word[-1])),
         "bits_before_injection": names_of(before),
         "tripped": bool(tripped.size),
+        "trip_latency_s": float(tripped[0] * ts) if tripped.size else None,
         "safe_after_s": float(safe[0] * ts) if safe.size else None,
         "peak_dyno_torque": float(np.max(np.abs(trace[f"T_dyno_{s}"][window]))),
         "peak_speed_error": float(np.max(speed_error)),
@@ -107,9 +108,9 @@ def judge(fig: dict, fault: catalogue.Fault, cfg) -> tuple[bool, list[str]]:
         if fig["tripped"]:
             if fig["safe_after_s"] is None:
                 missed.append("never safe after the trip")
-            elif fig["safe_after_s"] - fig["latency_s"] > sv.ramp_time + ts + 1e-12:
-                missed.append(f"safe {_ms(fig['safe_after_s'] - fig['latency_s'])} after the "
-                              f"detection, above ramp_time {_ms(sv.ramp_time)}")
+            elif fig["safe_after_s"] - fig["trip_latency_s"] > sv.ramp_time + ts + 1e-12:
+                missed.append(f"safe {_ms(fig['safe_after_s'] - fig['trip_latency_s'])} after "
+                              f"the trip, above ramp_time {_ms(sv.ramp_time)}")
     else:
         if fig["tripped"] or fig["bits"]:
             missed.append(f"false trip: {fig['bits']}")

@@ -24,7 +24,9 @@ from . import injector
 
 SIDE = "l"
 #: injection times per scenario, s: cruise, the manoeuvre, and late in the run
-TIMES = {"dlc": (3.0, 9.5, 14.0), "split-mu": (2.0, 6.0, 9.0), "drive-cycle": (12.0, 64.0, 120.0)}
+#: (the drive cycle's: accelerating, braking, accelerating again; it idles with no torque
+#: at 0-15 s and 62-82 s, where a frozen encoder or a lost dyno torque changes nothing)
+TIMES = {"dlc": (3.0, 9.5, 14.0), "split-mu": (2.0, 6.0, 9.0), "drive-cycle": (17.0, 57.0, 96.0)}
 OBSERVE = 0.5          # s of trace after the injection (every fault window ends by then)
 WINDOW = 0.3           # s a lasting fault is applied
 
@@ -137,9 +139,7 @@ FAULTS = (
           ("DUT_TORQUE_STEP",), _within(2), "reported within 2 samples (a warning)"),
     Fault("dyno-torque-loss", "dyno torque loss: the inverter delivers none of its command",
           lambda cfg, k0, ts: dyno(k0, _lasting(ts), torque_cmd_gain=0.0),
-          ("TORQUE_TRACKING",),
-          lambda cfg: cfg.supervisor.tracking_time + 3 * cfg.controller.sample_time,
-          "detected within tracking_time + 3 samples"),
+          ("TORQUE_TRACKING",), lambda cfg: 0.005, "detected within 5 ms"),
     Fault("dyno-torque-half", "dyno torque loss: the inverter delivers half its command",
           lambda cfg, k0, ts: dyno(k0, _lasting(ts), torque_cmd_gain=0.5),
           ("TORQUE_TRACKING", "SPEED_DEVIATION"),
