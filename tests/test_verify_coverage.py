@@ -47,27 +47,7 @@ def campaigns():
     return {p: campaign(DEFAULT.name, p) for p in ("f64", "f32")}
 
 
-#: models whose generic vector set cannot reach every decision yet, with the reason; the
-#: campaign must still run bit-identical, and the gap may not grow (open work of the
-#: DVRRT issue: per-scenario parameter sets, closed-loop vectors through Model.vectors,
-#: table padding proven dead for the given parameters)
-KNOWN_GAPS = {"dvrrt": ("1 + lambda <= 0 (excluded by a slip limit below 1), a Dugoff slope "
-                        "dFx/dlambda below 0 (the standard form has none), the undriven rear "
-                        "wheels' slip clip, atan's last reduction ranges on some wheels, a "
-                        "few clamps of the driver's first command: not reached by the drives "
-                        "and parameter sets of plant.dvrrt_exercise", 45)}
-COMPLETE = [pair for pair in PAIRS if pair[0] not in KNOWN_GAPS]
-
-
-@pytest.mark.parametrize("name, precision", [pair for pair in PAIRS if pair[0] in KNOWN_GAPS])
-def test_known_coverage_gaps_do_not_grow(name, precision):
-    cov = campaign(name, precision)
-    assert cov.runs_equal and not cov.errors, cov.runs
-    _reason, most = KNOWN_GAPS[name]
-    assert 0 < len(cov.gaps()) <= most, cov.summary()
-
-
-@pytest.mark.parametrize("name, precision", COMPLETE)
+@pytest.mark.parametrize("name, precision", PAIRS)      # every model, none exempted
 def test_every_select_is_taken_both_ways(name, precision):
     cov = campaign(name, precision)
     assert cov.passed, cov.summary()
@@ -81,6 +61,39 @@ def test_every_select_is_taken_both_ways(name, precision):
     assert cov.infeasible() == []
     strict = coverage.Coverage(cov.precision, cov.decisions, cov.steps, cov.file, cov.runs, strict=True)
     assert strict.passed
+
+
+def test_each_dvrrt_corner_set_takes_a_way_no_other_run_takes():
+    """The DVRRT's corner sets (plant.dvrrt_exercise.corner_params, each with its own
+    short drive) are each the only run of the campaign that takes some select one way:
+    none is dead weight, and without any of them the gate fails."""
+    from dynogen.plant import dvrrt_exercise
+
+    cov = campaign("dvrrt", "f64")
+    corners = [name for name, *_ in dvrrt_exercise.corner_params(CFG)]
+    assert len(corners) == 6 and set(corners) <= {r["name"] for r in cov.runs}
+    for run in cov.runs:
+        if run["name"] in corners:
+            assert run["inputs"].startswith("own drives from reset: ") and run["steps"] <= 2000, run
+    for name in corners:
+        exclusive = [d["line"] for d in cov.selects for way in (0, 1)
+                     if d["runs"][name][way] > 0 and
+                     all(counts[way] == 0 for other, counts in d["runs"].items() if other != name)]
+        assert exclusive, name
+
+
+def test_the_corner_sets_are_valid_configurations():
+    """The corner sets change configuration fields only within the schema's ranges: the
+    check refuses a value beyond a range end and accepts the ends themselves."""
+    from dynogen.plant import dvrrt_exercise
+
+    for bad in ({"tyre.slip_ratio_limit": 1.0 + 1e-9}, {"tyre.slip_speed_floor": 0.0},
+                {"driver.integral_limit": -1.0}, {"tyre.mu_nominal": 0.0}):
+        with pytest.raises(ValueError, match="outside its range"):
+            dvrrt_exercise.configured(CFG, bad)
+    p = dvrrt_exercise.configured(CFG, {"tyre.slip_ratio_limit": 1.0, "driver.integral_limit": 0.0})
+    assert p["slip_ratio_limit"] == 1.0 and p["integral_limit"] == 0.0
+    assert p["cx"] == params_of(MODELS["dvrrt"])["cx"]         # the rest as configured
 
 
 @pytest.mark.parametrize("precision", ["f64", "f32"])

@@ -24,8 +24,34 @@ random sequences from reset) reaches few of them. This module gives the model
 
 The steady drive has a fixed length (it must last long enough to pass every table
 entry); `scale` shortens the others, to 2000 samples at least.
+
+`coverage_params` also gives corner sets, each with its own short drive (the campaign
+runs it instead of the vector set), for the guards no drive of a normal vehicle reaches.
+Each is a configuration the schema accepts (the changed configuration fields are checked
+against their ranges, `configured`) with a chosen start and scenario tables:
+- the reset's driver inside a steep lane change (cos of the path heading below the
+  0.1 floor, the blend and slope of a transition), with no integral headroom
+  (driver.integral_limit = 0) and a reference far above the speed; and the reset at
+  rest (the pedal's no-braking-at-rest fade), the path to the right (the lower wheel
+  angle clip), the reference below the speed;
+- the periodic speed profile's exact remainder at its corners: a time just below a
+  multiple of the period whose quotient rounds up (the remainder below 0, put back),
+  and a time a hair below 0 (the remainder rounds to the period itself, taken off);
+- tyre.slip_ratio_limit = 1, the limit's upper end: a locked or backwards-turning wheel
+  (lambda <= -1) reaches the pole guard 1 + lambda <= 0 of Dugoff's unsaturated branch;
+  the rear wheels, undriven, do so on a slick strip while the car goes from rolling
+  backwards to forwards (they keep turning backwards: lambda < -1 is clipped);
+- a slick road (tyre.mu_nominal = 1e-17): the cancelled saturated branch of (14) then
+  gives dFx/dlambda a rounding error larger than its value, a little below 0, and the
+  wheel integrator's clip of dFx/domega at 0 acts (the exact derivative is never
+  negative; in floating point it is for mu Fz about 1e-16 of Cx |lambda|);
+- spinning at standstill with the rear on a slick strip and tyre.slip_speed_floor =
+  0.1 m/s: rear slip angles beyond atan 2.44 on both rear wheels, atan's last
+  reduction ranges.
 """
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 
@@ -49,6 +75,12 @@ EXTREME_TRANSFER = 20.0
 EXTREME_SLIP_LIMIT = 0.05
 ICE_MU = 0.02             # the rear slides: atan's far reduction ranges
 REVERSE_SPEED = -3.0      # m/s: the standstill guards and the resistance's sign at reset
+CORNER_SAMPLES = 2000     # samples of a corner set's drive (1000 reach its decisions)
+RESET_SAMPLES = 40        # samples of a reset corner set's drive
+SLICK_MU = 1e-17          # the slick road: mu Fz far below Cx |lambda| times the precision
+SLICK_STRIP_MU = 0.01     # the rear wheels' strip while the front ones grip
+FINE_FLOOR = 0.1          # m/s, tyre.slip_speed_floor of the standstill spin
+STEEP_RISE = 40.0         # m over a 4 m transition: path slope up to 15.7 (cos 0.064)
 
 
 def drive_parts(cfg, seed: int, scale: float) -> list[tuple[str, np.ndarray]]:
@@ -143,4 +175,92 @@ def coverage_params(cfg) -> list[tuple[str, str, dict]]:
                  slip_ratio_limit=EXTREME_SLIP_LIMIT, mu_nominal=ICE_MU)),
            ("reversing", f"the full tables, rolling backwards at {REVERSE_SPEED:g} m/s at "
             "the reset", dict(full_tables(base, periodic=False), vx0=REVERSE_SPEED))]
-    return out
+    return out + corner_params(cfg)
+
+
+def configured(cfg, changes: dict) -> dict:
+    """The DVRRT parameters of `cfg` with configuration fields changed
+    ({"section.key": value}); ValueError if a value lies outside the field's range in the
+    configuration schema (the corner sets stay valid configurations)."""
+    from .dvrrt import params_from_config
+    for key, value in changes.items():
+        section, name = key.split(".")
+        part = getattr(cfg, section)
+        meta = next(f.metadata for f in dataclasses.fields(part) if f.name == name)
+        lo, hi = meta["lo"], meta["hi"]
+        if (value <= lo if meta["lo_open"] else value < lo) or value > hi:
+            raise ValueError(f"{key} = {value!r} lies outside its range "
+                             f"{'(' if meta['lo_open'] else '['}{lo}, {hi}]")
+        cfg = dataclasses.replace(cfg, **{section: dataclasses.replace(part, **{name: value})})
+    return params_from_config(cfg)
+
+
+def _phase_rounding_up(period: float) -> float:
+    """A time just below a multiple of `period` whose quotient by it rounds up to that
+    multiple: the remainder x - q period comes out below 0."""
+    for multiple in range(1, 1000):
+        x = multiple * period
+        for _ in range(8):
+            x = float(np.nextafter(x, 0.0))
+            if float(np.floor(x / period)) == multiple:
+                return x
+    raise ValueError(f"no time rounding up found for the period {period!r}")
+
+
+def corner_params(cfg) -> list[tuple[str, str, dict, list]]:
+    """The corner sets of the module docstring: (name, description, params, drives)."""
+    base = configured(cfg, {})
+    ts, t_max = base["ts"], base["dm_torque_max"]
+    n_speed, n_path, n_strips = len(base["speed_t"]), len(base["path_x0"]), len(base["mu_l_x0"])
+
+    def speed(v: float, period: float, phase: float) -> dict:
+        return tables.speed_table([0.0, period], [v, v], phase=phase, periodic=True,
+                                  capacity=n_speed).params()
+
+    def path(transitions, y_initial: float = 0.0) -> dict:
+        return tables.path_table(transitions, y_initial, capacity=n_path).params()
+
+    def adhesion(nominal: float, strips) -> dict:
+        return tables.adhesion_table(nominal, strips, capacity=n_strips).params()
+
+    def hold(label: str, left: float, right: float, n: int) -> list:
+        return [(label, np.column_stack([np.full(n, left), np.full(n, right)]))]
+
+    coast = hold("no torque", 0.0, 0.0, RESET_SAMPLES)
+    period = 3.2
+    preview = DRIVE_SPEED * base["preview_time"]          # x of the reset's preview point
+    steep = (preview - 2.0, preview + 2.0, 0.0, STEEP_RISE)
+    # one sample ts after the reset the time is ts + phase: a hair below 0 (-ulp(ts))
+    step_phase = -float(np.nextafter(ts, 1.0))
+    rear_slick = [(-1e3, 0.0, side, SLICK_STRIP_MU) for side in "lr"]
+    return [
+        ("reset in a steep lane change",
+         f"at {DRIVE_SPEED:g} m/s the preview point mid-way up a {STEEP_RISE:g} m rise, "
+         "driver.integral_limit = 0, the reference 25 m/s at a profile time that rounds up",
+         dict(configured(cfg, {"driver.integral_limit": 0.0}), vx0=DRIVE_SPEED,
+              **speed(25.0, period, _phase_rounding_up(period)), **path([steep])), coast),
+        ("reset at rest", "at 0.5 m/s with the reference 0 m/s, the path 4 m to the right, "
+         "driver.integral_limit = 0, the profile time -1e-300 s",
+         dict(configured(cfg, {"driver.integral_limit": 0.0}), vx0=0.5,
+              **speed(0.0, period, -1e-300), **path([], -EXTREME_LANE_OFFSET)), coast),
+        ("speed remainder corners", f"a periodic profile of period {2 * ts:g} s starting "
+         "at -ulp(ts) past the reset (the sample times pass a hair below 0 and just below "
+         "multiples of the period)",
+         dict(base, **speed(DRIVE_SPEED, 2 * ts, step_phase)), coast),
+        ("slip limit 1, rolling backwards, rear on a slick strip",
+         "tyre.slip_ratio_limit = 1, at -2 m/s, grip 0.9 ahead of x = 0 and 1e-6 behind "
+         "(the rear wheels), full torque",
+         dict(configured(cfg, {"tyre.slip_ratio_limit": 1.0}), vx0=-2.0,
+              **adhesion(1e-6, [(0.0, 1e9, side, 0.9) for side in "lr"])),
+         hold("full torque", t_max, t_max, CORNER_SAMPLES)),
+        ("slick road, slip limit 1", f"tyre.mu_nominal = {SLICK_MU:g}, "
+         "tyre.slip_ratio_limit = 1, full braking (the wheels turn backwards)",
+         configured(cfg, {"tyre.mu_nominal": SLICK_MU, "tyre.slip_ratio_limit": 1.0}),
+         hold("full braking", -t_max, -t_max, CORNER_SAMPLES)),
+        ("spin at standstill, rear on a slick strip",
+         f"tyre.slip_speed_floor = {FINE_FLOOR:g} m/s, at rest, grip 0.9 with "
+         f"{SLICK_STRIP_MU:g} behind x = 0, opposite full torques",
+         dict(configured(cfg, {"tyre.slip_speed_floor": FINE_FLOOR}), vx0=0.0,
+              **adhesion(0.9, rear_slick)),
+         hold("opposite full torques", t_max, -t_max, CORNER_SAMPLES)),
+    ]

@@ -217,9 +217,13 @@ def campaign(build, vectors, precision: str, params: dict, strict: bool = False,
     also compared with the Python reference (0 ULP; `reference`: the run with the
     configured parameters, if already made); never-taken ways checked against the
     interval proof (`intervals.constant_conditions`). The model's own parameter sets
-    (`Model.coverage_params`, given `cfg`) join the variants."""
+    (`Model.coverage_params`, given `cfg`) join the variants: (name, description,
+    params) runs `vectors`; (name, description, params, drives) runs its own input
+    sequences instead, `drives` = [(label, rows)], each from reset (a set made for a
+    few decisions, e.g. of the reset's lookups, needs no long vector set)."""
     from . import intervals
     from .reference import compare_results, run_reference, step_labeler
+    from .vectors import parts_to_vectors
 
     model = build.model
     text = build.sources.source(model, precision).read_text("utf-8")
@@ -229,14 +233,19 @@ def campaign(build, vectors, precision: str, params: dict, strict: bool = False,
     variants = parameter_variants(params)
     if model.coverage_params is not None and cfg is not None:
         variants += list(model.coverage_params(cfg))
-    for i, (name, description, pv) in enumerate(variants):
+    names = tuple(s.name for s in model.inputs)
+    for i, (name, description, pv, *drives) in enumerate(variants):
         if progress:
             progress(f"{model.name} {precision}: decision coverage, {name} parameters")
-        cov, got = measure(build, vectors, precision, pv)
+        vs = parts_to_vectors(names, drives[0], vectors.seed) if drives else vectors
+        cov, got = measure(build, vs, precision, pv)
         ref = reference if (i == 0 and reference is not None) else \
-            run_reference(model, vectors, precision, params=pv)
-        cmp = compare_results(ref, got, step_labeler(vectors))
-        runs.append({"name": name, "parameters": description, "steps": vectors.n_steps,
+            run_reference(model, vs, precision, params=pv)
+        cmp = compare_results(ref, got, step_labeler(vs))
+        inputs = ("own drives from reset: " + ", ".join(label for label, _ in drives[0])) \
+            if drives else "the vector set"
+        runs.append({"name": name, "parameters": description + (f"; {inputs}" if drives else ""),
+                     "steps": vs.n_steps, "inputs": inputs,
                      "equal_to_reference": cmp.equal, "max_ulp": cmp.max_ulp,
                      "summary": cmp.summary(limit=2)})
         for e in cov.decisions:
