@@ -55,6 +55,8 @@ import dataclasses
 
 import numpy as np
 
+from .. import elementary
+from ..ops import FLOAT64
 from . import tables
 
 #: samples of each long drive (4 s at 2 kHz: past the last entry of the full tables)
@@ -195,16 +197,38 @@ def configured(cfg, changes: dict) -> dict:
     return params_from_config(cfg)
 
 
+def _rounds_up(x: float, period: float) -> bool:
+    """Whether the remainder of `elementary.fmod_positive` comes out below 0 at x: the
+    quotient x / period rounds up to an integer (x just below a multiple of it)."""
+    q = elementary.floor(x / period, FLOAT64)
+    return x - q * period < 0.0
+
+
 def _phase_rounding_up(period: float) -> float:
-    """A time just below a multiple of `period` whose quotient by it rounds up to that
-    multiple: the remainder x - q period comes out below 0."""
+    """A time just below a multiple of `period` whose quotient by it rounds up."""
     for multiple in range(1, 1000):
         x = multiple * period
         for _ in range(8):
             x = float(np.nextafter(x, 0.0))
-            if float(np.floor(x / period)) == multiple:
+            if _rounds_up(x, period):
                 return x
     raise ValueError(f"no time rounding up found for the period {period!r}")
+
+
+def _remainder_corners(ts: float, samples: int) -> tuple[float, float, int]:
+    """(period, phase, n) of a periodic speed profile whose sample times k ts + phase
+    pass both corners of the remainder within n <= `samples` samples: one sample after
+    the reset the time is -ulp(ts) (phase = -(ts + ulp(ts))), a hair below 0, which the
+    remainder puts back to the period itself (taken off again: 0); and a later sample
+    time lies just below a multiple of the period and rounds up. The period is a
+    multiple of ts of at least 4 ts, so ulp(ts) is below half an ulp of it."""
+    phase = -float(np.nextafter(ts, 1.0))
+    for j in range(4, 65):
+        period = j * ts
+        for k in range(1, samples):
+            if _rounds_up((k + 1.0) * ts + phase, period):   # the driver of step k
+                return period, phase, k + 2
+    raise ValueError(f"no period of the speed profile passes both corners for ts = {ts!r}")
 
 
 def corner_params(cfg) -> list[tuple[str, str, dict, list]]:
@@ -230,8 +254,7 @@ def corner_params(cfg) -> list[tuple[str, str, dict, list]]:
     period = 3.2
     preview = DRIVE_SPEED * base["preview_time"]          # x of the reset's preview point
     steep = (preview - 2.0, preview + 2.0, 0.0, STEEP_RISE)
-    # one sample ts after the reset the time is ts + phase: a hair below 0 (-ulp(ts))
-    step_phase = -float(np.nextafter(ts, 1.0))
+    corner_period, corner_phase, corner_samples = _remainder_corners(ts, CORNER_SAMPLES)
     rear_slick = [(-1e3, 0.0, side, SLICK_STRIP_MU) for side in "lr"]
     return [
         ("reset in a steep lane change",
@@ -239,14 +262,16 @@ def corner_params(cfg) -> list[tuple[str, str, dict, list]]:
          "driver.integral_limit = 0, the reference 25 m/s at a profile time that rounds up",
          dict(configured(cfg, {"driver.integral_limit": 0.0}), vx0=DRIVE_SPEED,
               **speed(25.0, period, _phase_rounding_up(period)), **path([steep])), coast),
-        ("reset at rest", "at 0.5 m/s with the reference 0 m/s, the path 4 m to the right, "
-         "driver.integral_limit = 0, the profile time -1e-300 s",
-         dict(configured(cfg, {"driver.integral_limit": 0.0}), vx0=0.5,
+        ("reset at rest", "at half the slip speed floor with the reference 0 m/s, the path "
+         f"{EXTREME_LANE_OFFSET:g} m to the right, driver.integral_limit = 0, the profile "
+         "time -1e-300 s",
+         dict(configured(cfg, {"driver.integral_limit": 0.0}), vx0=0.5 * base["slip_speed_floor"],
               **speed(0.0, period, -1e-300), **path([], -EXTREME_LANE_OFFSET)), coast),
-        ("speed remainder corners", f"a periodic profile of period {2 * ts:g} s starting "
-         "at -ulp(ts) past the reset (the sample times pass a hair below 0 and just below "
-         "multiples of the period)",
-         dict(base, **speed(DRIVE_SPEED, 2 * ts, step_phase)), coast),
+        ("speed remainder corners", f"a periodic profile of period {corner_period:g} s, "
+         f"phase {corner_phase:.17g} s (the sample times pass a hair below 0 and just below "
+         "a multiple of the period)",
+         dict(base, **speed(DRIVE_SPEED, corner_period, corner_phase)),
+         hold("no torque", 0.0, 0.0, corner_samples)),
         ("slip limit 1, rolling backwards, rear on a slick strip",
          "tyre.slip_ratio_limit = 1, at -2 m/s, grip 0.9 ahead of x = 0 and 1e-6 behind "
          "(the rear wheels), full torque",
