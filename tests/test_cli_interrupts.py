@@ -218,8 +218,9 @@ def _as_nobody():
                 "read-only folder would be writable for root")
 
 
-@pytest.mark.parametrize("existing", [False, True])
-def test_read_only_output_folder_as_a_non_root_user(existing):
+@pytest.mark.parametrize("command, existing", [("simulate", False), ("simulate", True),
+                                               ("sil", False)])
+def test_read_only_output_folder_as_a_non_root_user(command, existing):
     prefix = _as_nobody()
     # pytest's own tmp_path sits in a folder only root may enter
     with tempfile.TemporaryDirectory(prefix="dynogen-ro-") as top:
@@ -236,7 +237,7 @@ def test_read_only_output_folder_as_a_non_root_user(existing):
         else:
             os.chmod(ro, 0o555)
         before = sorted(p.name for p in ro.iterdir())
-        proc = subprocess.run(prefix + [sys.executable, "-m", "dynogen", "simulate", "--scenario",
+        proc = subprocess.run(prefix + [sys.executable, "-m", "dynogen", command, "--scenario",
                                         "dlc", "--duration", "0.05", "--no-plots", "--out", str(out)],
                               capture_output=True, text=True, timeout=300, cwd=top,
                               env=dict(os.environ, TMPDIR=str(top)))

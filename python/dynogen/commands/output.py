@@ -6,7 +6,8 @@ completes, the temporary folder replaces `target`; on any error, and on SIGINT/S
 was, so a failed or interrupted run leaves nothing half-written and no staging folder.
 
 - An existing `target` that cannot be replaced (not a folder, not writable) is refused
-  before the block runs, so no work is done for nothing.
+  before the block runs, so no work is done for nothing; `check_output` tells the same
+  (and whether the parent is writable) before work a command does ahead of its staging.
 - The swap is two renames in the same folder (old target aside, staging in, then the
   old one removed), with the signals held meanwhile (`interrupts.deferred`): `target`
   is at every moment either the old folder or the new one.
@@ -40,6 +41,18 @@ def _check_replaceable(target: Path) -> None:
         raise OutputError(f"{target} exists and is not a folder")
     if target.is_dir() and not os.access(target, os.W_OK | os.X_OK):
         raise OutputError(f"cannot replace {target}: the folder is not writable")
+
+
+def check_output(target: Path) -> None:
+    """Refuse (OutputError) an output folder `staged_output` could not write: for a
+    command to call before work that comes ahead of its staging."""
+    target = Path(target)
+    _check_replaceable(target)
+    parent = target.resolve().parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise OutputError(f"cannot write into {parent}: Permission denied")
 
 
 @contextlib.contextmanager

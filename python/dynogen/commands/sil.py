@@ -13,7 +13,7 @@ import numpy as np
 from .. import mdf, registry
 from ..scenarios.definitions import SCENARIOS, build_scenario
 from . import configuration
-from .output import staged_output
+from .output import check_output, staged_output
 
 
 def register(sub) -> None:
@@ -143,6 +143,7 @@ def run(args: argparse.Namespace) -> int:
         return 1
     cfg = configuration.load(args)
     args.config_record = configuration.record(cfg, args)
+    check_output(args.out)             # an unwritable --out is refused before the run
     scenario = build_scenario(args.scenario, cfg)
     mode = "realtime" if args.realtime else ("profile" if args.profile else "run")
 
