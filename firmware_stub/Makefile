@@ -23,6 +23,14 @@
 # XCP_ROWS  xcp: rows of the vector set in the image, played in a loop (default 8192)
 # PYTHON    xcp: the Python with dynogen installed (default: the repository's .venv)
 # FAULT_TEST 0 | 1 (PIL: undefined instruction at start) | 2 (PIL: hangs)
+#           | 3 (PIL: a load from an unmapped address, FAULT_ADDRESS, with the production
+#           fault reaction: the fault record, a system reset, the record reported at the
+#           next boot)
+# OVERRUN_TRIP consecutive overrun control periods that latch the safe state; default:
+#           the configuration's controller.overrun_trip_count (read with PYTHON)
+# SLOW_LOOPS PIL: busy-loop iterations after the step (0, default: none), on the ticks
+#           from SLOW_FROM on (default 0), in runs of SLOW_RUN ticks each followed by one
+#           at full speed (0, default: every tick); the overrun test builds
 # C_SRC     hand-written controller support C (dynogen_types.h, dynogen_math.c)
 # GEN_DIR   generated model C (<MODEL>_<prec>.{h,c}, <MODEL>_params_<prec>.c)
 # BUILD     output root; one folder per model and configuration below it
@@ -101,8 +109,30 @@ ifneq ($(FAULT_TEST),0)
   FAULT_SUFFIX := -fault$(FAULT_TEST)
 endif
 
-NAME := $(MODEL)-fw-$(TARGET)-$(PRECISION)-$(VARIANT)$(FAULT_SUFFIX)
-OUT := $(BUILD)/$(MODEL)/$(TARGET)-$(PRECISION)-$(VARIANT)$(FAULT_SUFFIX)
+PYTHON ?= $(firstword $(wildcard $(FW_DIR)/../.venv/bin/python) python3)
+# N of the overrun trip: from the validated configuration unless given
+ifeq ($(origin OVERRUN_TRIP),undefined)
+  OVERRUN_TRIP := $(shell $(PYTHON) -c 'from dynogen.config import load_config; print(load_config().controller.overrun_trip_count)' 2>/dev/null)
+endif
+ifneq ($(shell echo '$(OVERRUN_TRIP)' | grep -Ex '[1-9][0-9]{0,3}'),$(OVERRUN_TRIP))
+  $(error OVERRUN_TRIP must be a count 1..9999 (default: controller.overrun_trip_count of the configuration, read with $(PYTHON)), not '$(OVERRUN_TRIP)')
+endif
+SLOW_LOOPS ?= 0
+SLOW_FROM ?= 0
+SLOW_RUN ?= 0
+FAULT_ADDRESS ?= 0x90000000
+ifneq ($(shell echo '$(SLOW_LOOPS) $(SLOW_FROM) $(SLOW_RUN)' | grep -Ex '[0-9]{1,9} [0-9]{1,9} [0-9]{1,9}'),$(SLOW_LOOPS) $(SLOW_FROM) $(SLOW_RUN))
+  $(error SLOW_LOOPS, SLOW_FROM and SLOW_RUN must be counts, not '$(SLOW_LOOPS)' '$(SLOW_FROM)' '$(SLOW_RUN)')
+endif
+ifneq ($(SLOW_LOOPS),0)
+  ifneq ($(VARIANT),pil)
+    $(error SLOW_LOOPS needs VARIANT=pil)
+  endif
+  SLOW_SUFFIX := -slow$(SLOW_LOOPS)-$(SLOW_FROM)-$(SLOW_RUN)
+endif
+
+NAME := $(MODEL)-fw-$(TARGET)-$(PRECISION)-$(VARIANT)$(FAULT_SUFFIX)$(SLOW_SUFFIX)
+OUT := $(BUILD)/$(MODEL)/$(TARGET)-$(PRECISION)-$(VARIANT)$(FAULT_SUFFIX)$(SLOW_SUFFIX)
 ELF := $(OUT)/$(NAME).elf
 PREC_UPPER := $(shell echo $(PRECISION) | tr a-z A-Z)
 MODEL_UPPER := $(shell echo $(MODEL) | tr a-z A-Z)
@@ -127,6 +157,9 @@ CTRL_OPT := -O2 -g -fno-schedule-insns -fno-tree-pre -flive-range-shrinkage
 DEFS := -DFW_PRECISION_$(PREC_UPPER)
 ifeq ($(VARIANT),pil)
   DEFS += -DFW_PIL -DFW_FAULT_TEST=$(FAULT_TEST)
+  ifneq ($(SLOW_LOOPS),0)
+    DEFS += -DFW_SLOW_LOOPS=$(SLOW_LOOPS)u -DFW_SLOW_FROM=$(SLOW_FROM)u -DFW_SLOW_RUN=$(SLOW_RUN)u
+  endif
 endif
 INCS := -I$(OUT)/include -I$(FW_DIR)/src -I$(FW_DIR)/pil -I$(C_SRC) -I$(GEN_DIR)
 COMMON_CFLAGS := $(CPU_FLAGS) $(CSTD) $(WARN) -ffunction-sections -fdata-sections \
@@ -147,10 +180,17 @@ LDFLAGS := $(CPU_FLAGS) -nostartfiles --specs=nano.specs -T $(FW_DIR)/mps2.ld \
 LDLIBS := -lm -lc -lgcc
 
 COMMON_SRC := $(FW_DIR)/src/startup.c $(FW_DIR)/src/cpu.c $(FW_DIR)/src/control_loop.c \
-              $(FW_DIR)/src/hal_systick.c
+              $(FW_DIR)/src/hal_systick.c $(FW_DIR)/src/fault_record.c
 PROD_SRC := $(FW_DIR)/src/main_prod.c $(FW_DIR)/src/hal_stub.c $(FW_DIR)/src/fault_prod.c
 PIL_SRC := $(FW_DIR)/pil/main_pil.c $(FW_DIR)/pil/hal_pil.c $(FW_DIR)/pil/fault_pil.c \
-           $(FW_DIR)/pil/semihost.c $(FW_DIR)/pil/pil_io.c $(FW_DIR)/pil/stack_probe.c
+           $(FW_DIR)/pil/semihost.c $(FW_DIR)/pil/pil_io.c $(FW_DIR)/pil/stack_probe.c \
+           $(FW_DIR)/pil/fault_report.c
+# FAULT_TEST=3 takes the production fault reaction (record, zero torque, system reset)
+# and reads from an unmapped address, an object placed by the link like regs.h's
+ifeq ($(FAULT_TEST),3)
+  PIL_SRC := $(subst $(FW_DIR)/pil/fault_pil.c,$(FW_DIR)/src/fault_prod.c,$(PIL_SRC))
+  LDFLAGS_FAULT := -Wl,--defsym=fw_test_unmapped=$(FAULT_ADDRESS)
+endif
 CTRL_SRC := $(GEN_DIR)/$(MODEL)_$(PRECISION).c $(GEN_DIR)/$(MODEL)_params_$(PRECISION).c \
             $(C_SRC)/dynogen_math.c
 
@@ -160,13 +200,13 @@ CTRL_SRC := $(GEN_DIR)/$(MODEL)_$(PRECISION).c $(GEN_DIR)/$(MODEL)_params_$(PREC
 XCP_SRC := $(FW_DIR)/src/xcp_main.c $(FW_DIR)/src/xcp_hal.c $(FW_DIR)/src/xcp.c \
            $(FW_DIR)/src/uart_cmsdk.c $(FW_DIR)/src/fault_prod.c
 XCP_ROWS ?= 8192
-PYTHON ?= $(firstword $(wildcard $(FW_DIR)/../.venv/bin/python) python3)
 XCP_VECTORS_C := $(OUT)/gen/xcp_vectors.c
 XCP_A2L := $(OUT)/$(NAME).a2l
 XCP_LDFLAGS := -Wl,--defsym=fw_reg_uart0=0x40004000 -Wl,--defsym=xcp_mem_ram=0x20000000
 
 ifeq ($(VARIANT),pil)
   FW_SRC := $(COMMON_SRC) $(PIL_SRC)
+  LDFLAGS += $(LDFLAGS_FAULT)
 else ifeq ($(VARIANT),xcp)
   FW_SRC := $(COMMON_SRC) $(XCP_SRC)
   LDFLAGS += $(XCP_LDFLAGS)
@@ -183,7 +223,7 @@ CTRL_OBJ := $(OUT)/ctrl/$(MODEL)_$(PRECISION).o $(OUT)/ctrl/$(MODEL)_params_$(PR
 OBJ := $(FW_OBJ) $(CTRL_OBJ)
 
 # Rebuild everything when the configuration (flags, source folders) changes.
-CONFIG_TEXT := $(MODEL) $(ROLE) $(STATUS) $(PERIOD_US) $(CC) $(CFLAGS) $(CTRL_CFLAGS) $(STARTUP_CFLAGS) $(LDFLAGS) $(LDLIBS) $(C_SRC) $(GEN_DIR)
+CONFIG_TEXT := $(MODEL) $(ROLE) $(STATUS) $(PERIOD_US) $(OVERRUN_TRIP) $(CC) $(CFLAGS) $(CTRL_CFLAGS) $(STARTUP_CFLAGS) $(LDFLAGS) $(LDLIBS) $(C_SRC) $(GEN_DIR)
 ifeq ($(VARIANT),xcp)
   CONFIG_TEXT += $(XCP_ROWS) $(PYTHON)
 endif
@@ -219,7 +259,8 @@ $(MODEL_HEADER): $(FW_DIR)/src/fw_model.h.in $(CONFIG_STAMP)
 	@mkdir -p $(dir $@)
 	sed -e 's/@MODEL@/$(MODEL)/g' -e 's/@MACRO@/$(MODEL_UPPER)/g' -e 's/@PREC@/$(PRECISION)/g' \
 	    -e 's/@PRECU@/$(PREC_UPPER)/g' -e 's/@SPEED@/$(FW_SPEED)/g' -e 's/@STATUS@/$(STATUS)/g' \
-	    -e 's/@PERIOD_US@/$(PERIOD_US)/g' $< > $@.tmp && mv $@.tmp $@
+	    -e 's/@PERIOD_US@/$(PERIOD_US)/g' -e 's/@OVERRUN_TRIP@/$(OVERRUN_TRIP)/g' $< > $@.tmp \
+	  && mv $@.tmp $@
 
 $(OUT)/fw/src/startup.o: $(FW_DIR)/src/startup.c $(CONFIG_STAMP) $(MODEL_HEADER)
 	@mkdir -p $(dir $@)

@@ -5,7 +5,8 @@
  * data in ZBT SSRAM2/3 at 0x20000000 (4 MiB).
  *
  * RAM layout: the stack comes first, at the bottom of RAM, so that an overflow
- * leaves RAM downwards instead of silently overwriting .data/.bss.
+ * leaves RAM downwards instead of silently overwriting .data/.bss; then .noinit (kept
+ * across resets), .data, .bss.
  *
  * The C startup never converts integers to pointers: the addresses it needs (the
  * .data/.bss/stack extents and the system control registers) are provided here as
@@ -70,6 +71,16 @@ SECTIONS
         . = ALIGN(8);
         . = . + FW_STACK_SIZE;
         . = ALIGN(8);
+    } > RAM
+
+    /* Not zeroed by the reset handler, not loaded: the fault record (src/fault_record.c)
+       keeps the last fault across a system reset. Its input section is taken here
+       before .bss collects the others. */
+    .noinit (NOLOAD) :
+    {
+        . = ALIGN(4);
+        KEEP(*(.noinit .noinit.* .bss.fw_fault_record))
+        . = ALIGN(4);
     } > RAM
 
     .data :

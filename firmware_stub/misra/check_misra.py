@@ -43,11 +43,12 @@ RULE_TEXT_CANDIDATES = (ROOT / "codegen" / "misra" / "rule_texts.txt",
                         FW / "misra" / "rule_texts.txt")
 DEVIATIONS = FW / "MISRA_DEVIATIONS.md"
 
-COMMON = ["src/startup.c", "src/cpu.c", "src/control_loop.c", "src/hal_systick.c"]
+COMMON = ["src/startup.c", "src/cpu.c", "src/control_loop.c", "src/hal_systick.c",
+          "src/fault_record.c"]
 VARIANTS = {
     "production": COMMON + ["src/main_prod.c", "src/hal_stub.c", "src/fault_prod.c"],
     "pil": COMMON + ["pil/main_pil.c", "pil/hal_pil.c", "pil/fault_pil.c", "pil/semihost.c",
-                     "pil/pil_io.c", "pil/stack_probe.c"],
+                     "pil/pil_io.c", "pil/stack_probe.c", "pil/fault_report.c"],
 }
 
 

@@ -17,7 +17,9 @@
  *   3. the same inputs go once more through a second instance from thread mode, on a
  *      freshly painted stack: the deepest stack use of the step itself;
  *   4. the records are written.
- * The trailer of the result file carries the measured figures.
+ * The trailer of the result file carries the measured figures, the control loop's
+ * timing supervision among them (control_loop_timing()). A fault record kept from
+ * before a reset is reported on the console at boot (fault_report.c).
  */
 #include <stdbool.h>
 #include <stddef.h>
@@ -25,6 +27,7 @@
 
 #include "control_loop.h"
 #include "cpu.h"
+#include "fault_report.h"
 #include "hal.h"
 #include "pil.h"
 #include "semihost.h"
@@ -35,7 +38,7 @@
 #define PIL_FORMAT_VERSION (1u)
 #define PIL_VEC_HEADER_BYTES (32u)
 #define PIL_RES_HEADER_BYTES (40u)
-#define PIL_N_METRICS (10u)
+#define PIL_N_METRICS (17u)
 #define PIL_METRIC_NAME_BYTES (20u)
 
 typedef struct
@@ -303,7 +306,8 @@ static uint32_t put_metric(uint32_t pos, uint32_t *name_pos, uint32_t value)
     static const char pil_metric_names[] =
         "steps_run\0" "isr_stack_peak\0" "step_stack_peak\0" "instance_bytes\0"
         "state_bytes\0" "params_bytes\0" "stack_bytes\0" "sysclk_hz\0" "real_bytes\0"
-        "chunk_steps";
+        "chunk_steps\0" "ticks\0" "overruns\0" "overrun_run_max\0" "overrun_trip_count\0"
+        "fault_code\0" "trip_tick\0" "response_max_counts";
     uint32_t i = 0u;
     uint32_t q = *name_pos;
     while ((q < (uint32_t)sizeof(pil_metric_names)) && (pil_metric_names[q] != '\0'))
@@ -346,6 +350,13 @@ static uint32_t write_trailer(int32_t file)
     p = put_metric(p, &q, HAL_SYSCLK_HZ);
     p = put_metric(p, &q, PIL_REAL_BYTES);
     p = put_metric(p, &q, PIL_CHUNK_STEPS);
+    p = put_metric(p, &q, control_loop_timing()->ticks);
+    p = put_metric(p, &q, control_loop_timing()->overruns);
+    p = put_metric(p, &q, control_loop_timing()->consecutive_max);
+    p = put_metric(p, &q, CONTROL_OVERRUN_TRIP);
+    p = put_metric(p, &q, control_loop_timing()->fault_code);
+    p = put_metric(p, &q, control_loop_timing()->trip_tick);
+    p = put_metric(p, &q, control_loop_timing()->response_max);
     if (sh_write(file, pil_trailer, p) != p)
     {
         status = PIL_EXIT_RESULTS;
@@ -432,10 +443,49 @@ static uint32_t pil_run(void)
     return status;
 }
 
+#if FW_FAULT_TEST == 3
+/* an address no device decodes (the build's FAULT_ADDRESS, placed by the link) */
+extern volatile uint32_t fw_test_unmapped;
+static volatile uint32_t pil_fault_sink;
+
+static void pil_fault_bus_read(void);
+
+static void pil_fault_bus_read(void)
+{
+    pil_fault_sink = fw_test_unmapped;
+}
+#endif
+
 int main(void)
 {
+#if FW_FAULT_TEST == 3
+    /* deliberate bus fault with the production fault reaction: the first boot faults,
+       the record survives the system reset, the second boot reports it and exits */
+    if (pil_fault_record_report())
+    {
+        sh_exit(PIL_EXIT_FAULT);
+    }
+    else
+    {
+        pil_fault_bus_read();
+    }
+#else
+    /* a fault before the last reset: reported, and the loop starts in its safe state as
+       in production (main_prod.c) */
+    const bool after_fault = pil_fault_record_report();
+#endif
     hal_init();
     control_loop_init();
+#if FW_FAULT_TEST != 3
+    if (after_fault)
+    {
+        control_loop_latch(CONTROL_FAULT_RESET);
+    }
+    else
+    {
+        /* a power-on */
+    }
+#endif
     fw_ctrl_init(&pil_probe_instance, &FW_CTRL_DEFAULT_PARAMS);
 #if FW_FAULT_TEST == 1
     /* deliberate-fault build: an undefined instruction must end in fw_fault() */

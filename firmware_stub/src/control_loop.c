@@ -4,8 +4,20 @@
  *
  * The controller instance is owned by this file. It is written by the control
  * timer interrupt only (control_loop_tick) while the timer runs, and by
- * control_loop_init/reset only while it is stopped, so no locking is needed.
+ * control_loop_init/reset only while it is stopped, so no locking is needed. The same
+ * holds for the timing supervision (control_timing).
+ *
+ * Overrun detection: the SysTick exception cannot preempt its own handler, so when the
+ * timer expires again while a tick runs, that expiry stays pending. The tick tests it
+ * after its step, before it sends the outputs (hal_control_timer_overrun()): a pending
+ * expiry means this tick's outputs leave after the next period began. A run of
+ * CONTROL_OVERRUN_TRIP such ticks latches the safe state (control_loop.h).
+ *
+ * The PIL build can slow the step down (FW_SLOW_LOOPS > 0: a busy loop after the
+ * step, on the ticks FW_SLOW_FROM, FW_SLOW_RUN select; firmware_stub/Makefile), to
+ * show the detection and the safe state under the emulator.
  */
+#include <stdbool.h>
 #include <stdint.h>
 
 #include "control_loop.h"
@@ -19,9 +31,23 @@
 #define FW_REAL_PERIOD_MAX_US (500000.0)
 #endif
 
+
+/** Counters saturate here. */
+#define CONTROL_COUNT_MAX (0xFFFFFFFFu)
+
+#if !defined(FW_SLOW_LOOPS)
+#define FW_SLOW_LOOPS (0u)
+#endif
+
 static fw_ctrl_t control_instance;
+static control_loop_timing_t control_timing;
 
 static fw_real_t control_period_us(void);
+static uint32_t control_saturating_inc(uint32_t n);
+static void control_timing_check(void);
+#if FW_SLOW_LOOPS > 0u
+static void control_slow_down(uint32_t tick);
+#endif
 
 #if FW_CTRL_PERIOD_US == 0u
 /* the parameters' sample time ts, in microseconds */
@@ -37,14 +63,143 @@ static fw_real_t control_period_us(void)
 }
 #endif
 
+static uint32_t control_saturating_inc(uint32_t n)
+{
+    uint32_t next = n;
+    if (n < CONTROL_COUNT_MAX)
+    {
+        next = n + 1u;
+    }
+    else
+    {
+        /* saturated */
+    }
+    return next;
+}
+
+/* the overrun test of the current tick; latches the safe state */
+static void control_timing_check(void)
+{
+    /* elapsed first: if the period ends between the two reads, the pending test sees it */
+    const uint32_t elapsed = hal_control_timer_elapsed();
+    if (hal_control_timer_overrun())
+    {
+        control_timing.overruns = control_saturating_inc(control_timing.overruns);
+        control_timing.consecutive = control_saturating_inc(control_timing.consecutive);
+        if (control_timing.consecutive > control_timing.consecutive_max)
+        {
+            control_timing.consecutive_max = control_timing.consecutive;
+        }
+        else
+        {
+            /* not a longer run */
+        }
+        if ((control_timing.consecutive >= CONTROL_OVERRUN_TRIP)
+            && (control_timing.fault_code == CONTROL_FAULT_NONE))
+        {
+            control_timing.fault_code = CONTROL_FAULT_OVERRUN;
+            control_timing.trip_tick = control_timing.ticks;
+        }
+        else
+        {
+            /* below the trip count, or latched already */
+        }
+    }
+    else
+    {
+        control_timing.consecutive = 0u;
+        if (elapsed > control_timing.response_max)
+        {
+            control_timing.response_max = elapsed;
+        }
+        else
+        {
+            /* not longer */
+        }
+    }
+    control_timing.ticks = control_saturating_inc(control_timing.ticks);
+}
+
+#if FW_SLOW_LOOPS > 0u
+/* PIL test build: make the selected ticks longer by a busy loop after the step */
+static volatile uint32_t control_slow_sink;        /* the loop's stores are not removed */
+
+static void control_slow_down(uint32_t tick)
+{
+    uint32_t i;
+    bool slow = true;
+#if FW_SLOW_FROM > 0u
+    slow = (tick >= FW_SLOW_FROM);
+#endif
+#if (FW_SLOW_FROM == 0u) && (FW_SLOW_RUN == 0u)
+    (void)tick;                     /* every tick is slowed */
+#endif
+#if FW_SLOW_RUN > 0u
+    /* runs of FW_SLOW_RUN slowed ticks, each followed by one tick at full speed */
+    if (slow)
+    {
+        slow = ((tick - FW_SLOW_FROM) % (FW_SLOW_RUN + 1u)) < FW_SLOW_RUN;
+    }
+    else
+    {
+        /* before the first slowed tick */
+    }
+#endif
+    if (slow)
+    {
+        for (i = 0u; i < FW_SLOW_LOOPS; i++)
+        {
+            control_slow_sink = i;
+        }
+    }
+    else
+    {
+        /* this tick at full speed */
+    }
+}
+#endif
+
 void control_loop_init(void)
 {
     fw_ctrl_init(&control_instance, &FW_CTRL_DEFAULT_PARAMS);
+    control_timing.ticks = 0u;
+    control_timing.overruns = 0u;
+    control_timing.consecutive = 0u;
+    control_timing.consecutive_max = 0u;
+    control_timing.fault_code = CONTROL_FAULT_NONE;
+    control_timing.trip_tick = CONTROL_NO_TICK;
+    control_timing.response_max = 0u;
 }
 
 void control_loop_reset(void)
 {
     fw_ctrl_reset(&control_instance);
+}
+
+void control_loop_fault_clear(void)
+{
+    control_timing.fault_code = CONTROL_FAULT_NONE;
+    control_timing.consecutive = 0u;
+    control_timing.trip_tick = CONTROL_NO_TICK;
+    fw_ctrl_reset(&control_instance);
+}
+
+void control_loop_latch(uint32_t fault_code)
+{
+    if ((control_timing.fault_code == CONTROL_FAULT_NONE) && (fault_code != CONTROL_FAULT_NONE))
+    {
+        control_timing.fault_code = fault_code;
+        control_timing.trip_tick = control_timing.ticks;
+    }
+    else
+    {
+        /* latched already, or nothing to latch */
+    }
+}
+
+const control_loop_timing_t *control_loop_timing(void)
+{
+    return &control_timing;
 }
 
 int32_t control_loop_start(void)
@@ -82,6 +237,25 @@ void control_loop_tick(void)
     in.omega_meas = hal_speed_sensor_read();
 #endif
     fw_ctrl_step(&control_instance, &in, &out);
+#if FW_SLOW_LOOPS > 0u
+    control_slow_down(control_timing.ticks);
+#endif
+    control_timing_check();
+#if FW_CTRL_SPEED_CONTROLLER
+    if (control_timing.fault_code != CONTROL_FAULT_NONE)
+    {
+        /* safe state: zero torque, the dyno free-wheels */
+#if defined(FW_PRECISION_F32)
+        out.torque_cmd = 0.0f;
+#else
+        out.torque_cmd = 0.0;
+#endif
+    }
+    else
+    {
+        /* the controller's torque */
+    }
+#endif
     hal_outputs_write(&out);
 }
 

@@ -77,7 +77,8 @@ void fw_cpu_undefined(void)
 
 /*
  * HardFault entry: the stacked exception frame is on the main or the process stack
- * (EXC_RETURN bit 2); pass it, the exception number and EXC_RETURN to fw_fault().
+ * (EXC_RETURN bit 2); pass it, the exception number and EXC_RETURN to fw_fault_entry()
+ * (fault_record.c: the fault record, then the build's fw_fault()).
  * Naked: no prologue may move the stack pointer before it is read.
  */
 __attribute__((naked)) void HardFault_Handler(void)
@@ -89,5 +90,5 @@ __attribute__((naked)) void HardFault_Handler(void)
         "mrsne r1, psp\n\t"
         "mrs r0, ipsr\n\t"
         "mov r2, lr\n\t"
-        "b fw_fault\n\t");
+        "b fw_fault_entry\n\t");
 }

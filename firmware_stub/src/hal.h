@@ -13,6 +13,7 @@
 #ifndef FW_HAL_H
 #define FW_HAL_H
 
+#include <stdbool.h>
 #include <stdint.h>
 
 #include "fw_ctrl.h"
@@ -66,5 +67,20 @@ int32_t hal_control_timer_start(uint32_t period_us);
 
 /** Stop the control timer and discard a pending tick. */
 void hal_control_timer_stop(void);
+
+/**
+ * @brief Is the next tick already due? Called by the tick before it sends its outputs:
+ *        true when the timer expired again while the tick ran (its interrupt is
+ *        pending), i.e. the tick took longer than one control period.
+ * @return true when the current tick has overrun its period
+ */
+bool hal_control_timer_overrun(void);
+
+/**
+ * @return timer counts (HAL_SYSCLK_PER_US per microsecond) since the current period
+ *         began, i.e. since the expiry that raised the current tick; meaningful while
+ *         hal_control_timer_overrun() is false
+ */
+uint32_t hal_control_timer_elapsed(void);
 
 #endif /* FW_HAL_H */

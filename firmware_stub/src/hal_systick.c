@@ -2,6 +2,7 @@
  * @file hal_systick.c
  * @brief Control timer on SysTick (processor clock), shared by every build.
  */
+#include <stdbool.h>
 #include <stdint.h>
 
 #include "control_loop.h"
@@ -32,6 +33,20 @@ void hal_control_timer_stop(void)
 {
     fw_reg_syst_csr = 0u;
     fw_reg_icsr = FW_ICSR_PENDSTCLR;
+}
+
+bool hal_control_timer_overrun(void)
+{
+    /* the SysTick exception is pending again: it cannot preempt its own handler, so the
+       expiry that would start the next tick happened during this one */
+    return (fw_reg_icsr & FW_ICSR_PENDSTSET) != 0u;
+}
+
+uint32_t hal_control_timer_elapsed(void)
+{
+    /* the counter runs down from the reload value; the tick was raised when it
+       reached zero and reloaded */
+    return fw_reg_syst_rvr - fw_reg_syst_cvr;
 }
 
 void SysTick_Handler(void)

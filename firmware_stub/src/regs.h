@@ -26,6 +26,8 @@ extern volatile uint32_t fw_reg_syst_cvr;  /**< SysTick CVR 0xE000E018 */
 #define FW_CPACR_CP10_CP11_FULL (0x00F00000u)
 /** ICSR: clear a pending SysTick. */
 #define FW_ICSR_PENDSTCLR       (0x02000000u)
+/** ICSR: a SysTick is pending (read). */
+#define FW_ICSR_PENDSTSET       (0x04000000u)
 /** SysTick CSR bits. */
 #define FW_SYST_ENABLE          (0x00000001u)
 #define FW_SYST_TICKINT         (0x00000002u)

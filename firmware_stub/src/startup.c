@@ -16,6 +16,7 @@
 #include <stdint.h>
 
 #include "cpu.h"
+#include "fault_record.h"
 #include "regs.h"
 #include "startup.h"
 
@@ -83,15 +84,15 @@ void Reset_Handler(void)
     fw_copy_data();
     fw_zero_bss();
     (void)main();
-    fw_fault(FW_EXC_MAIN_RETURNED, NULL, 0u);
+    fw_fault_entry(FW_EXC_MAIN_RETURNED, NULL, 0u);
 }
 
 void NMI_Handler(void)
 {
-    fw_fault(FW_EXC_NMI, NULL, 0u);
+    fw_fault_entry(FW_EXC_NMI, NULL, 0u);
 }
 
 void Default_Handler(void)
 {
-    fw_fault(fw_cpu_ipsr() & 0x1FFu, NULL, 0u);
+    fw_fault_entry(fw_cpu_ipsr() & 0x1FFu, NULL, 0u);
 }

@@ -3,8 +3,9 @@
  * @brief Reset and exception entry points of the dyno speed-controller firmware.
  *
  * The vector table, the reset handler and the fault entries are in startup.c and
- * cpu.c; what a fault does (report and exit under PIL, safe torque and reset in
- * production) is in fault_pil.c / fault_prod.c behind fw_fault().
+ * cpu.c; every fault entry stores the fault record first (fault_record.c,
+ * fw_fault_entry()); what a fault then does (report and exit under PIL, safe torque and
+ * reset in production) is in fault_pil.c / fault_prod.c behind fw_fault().
  */
 #ifndef FW_STARTUP_H
 #define FW_STARTUP_H
@@ -48,7 +49,8 @@ void HardFault_Handler(void);
 void SysTick_Handler(void);
 
 /**
- * @brief Fault reaction; does not return.
+ * @brief Fault reaction of the build, called by fw_fault_entry() once the fault is
+ *        recorded; does not return.
  * @param[in] exception  exception number (FW_EXC_*), or the IPSR value
  * @param[in] frame      stacked r0-r3, r12, lr, pc, xPSR of the faulting context, or NULL
  * @param[in] exc_return EXC_RETURN value of the exception entry (0 when not known)

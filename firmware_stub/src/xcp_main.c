@@ -10,6 +10,7 @@
 #include <stdint.h>
 
 #include "control_loop.h"
+#include "fault_record.h"
 #include "hal.h"
 #include "startup.h"
 #include "uart_cmsdk.h"
@@ -30,15 +31,27 @@
 
 int main(void)
 {
+    fw_fault_record_t fault;
     hal_init();
     uart_cmsdk_init(XCP_UART_BAUDDIV);
     control_loop_init();
+    if (fw_fault_record_read(&fault))
+    {
+        /* a processor fault reset the firmware: the dyno stays free-wheeling (torque
+           command zero) until the bench releases the safe state; the record stays for
+           a service tool */
+        control_loop_latch(CONTROL_FAULT_RESET);
+    }
+    else
+    {
+        /* a power-on (or a reset that was no fault) */
+    }
     /* the event channel's cycle: the parameters' sample time ts, in microseconds */
     const fw_real_t period_us = (control_loop_instance()->params.ts * XCP_US_PER_S) + XCP_HALF;
     xcp_slave_init((uint32_t)period_us);
     if (control_loop_start() != HAL_OK)
     {
-        fw_fault(FW_EXC_START_FAILED, NULL, 0u);
+        fw_fault_entry(FW_EXC_START_FAILED, NULL, 0u);
     }
     else
     {

@@ -246,10 +246,14 @@ class Build:
 
 def build_image(target: str, precision: str, variant: str, build_root: Path | None = None,
                 c_src: Path | None = None, gen_dir: Path | None = None,
-                fault_test: int = 0, model: Model | str | None = None, cfg=None) -> Build:
+                fault_test: int = 0, model: Model | str | None = None, cfg=None,
+                slow: tuple[int, int, int] | None = None) -> Build:
     """Build one firmware image of `model` (default: the registry's default model) with
     the firmware Makefile (`firmware_vars`: MODEL=<C prefix>, ROLE, ...); PilError on
-    failure. cfg: the configuration of a model without ts (its control period)."""
+    failure. cfg: the configuration (a model without ts takes its control period from
+    it; the overrun trip count, controller.overrun_trip_count, is the firmware's
+    OVERRUN_TRIP). slow: (SLOW_LOOPS, SLOW_FROM, SLOW_RUN) of a PIL test build whose
+    step is slowed down by a busy loop (firmware_stub/Makefile)."""
     tgt = TARGETS[target]
     model = resolve_model(model)
     if cfg is None:
@@ -269,13 +273,17 @@ def build_image(target: str, precision: str, variant: str, build_root: Path | No
            "-C", str(firmware_dir()), "image", *[f"{k}={v}" for k, v in make_vars.items()],
            f"TARGET={tgt.name}", f"PRECISION={precision}", f"VARIANT={variant}",
            f"FAULT_TEST={fault_test}", f"BUILD={build_root}", f"C_SRC={c_src}",
-           f"GEN_DIR={gen_dir}"]
+           f"GEN_DIR={gen_dir}", f"OVERRUN_TRIP={cfg.controller.overrun_trip_count}"]
+    if slow:
+        cmd += [f"SLOW_LOOPS={slow[0]}", f"SLOW_FROM={slow[1]}", f"SLOW_RUN={slow[2]}"]
     r = subprocess.run(cmd, capture_output=True, text=True)
     if r.returncode != 0:
         tail = "\n".join((r.stdout + r.stderr).strip().splitlines()[-25:])
         raise PilError(f"firmware build failed ({model.name}, {target} {precision} {variant}):"
                        f"\n{tail}")
     suffix = f"-fault{fault_test}" if fault_test else ""
+    if slow and slow[0]:
+        suffix += f"-slow{slow[0]}-{slow[1]}-{slow[2]}"
     folder = build_root / model.c_prefix / f"{tgt.name}-{precision}-{variant}{suffix}"
     name = f"{model.c_prefix}-fw-{tgt.name}-{precision}-{variant}{suffix}"
     warnings = len(re.findall(r"\bwarning\b", r.stderr, flags=re.IGNORECASE))
@@ -398,11 +406,16 @@ class QemuRun:
 
 
 def run_qemu(machine: str, elf: Path, cwd: Path, plugin: list[str] | None = None,
-             timeout: float = 300.0) -> QemuRun:
-    """Run an image with semihosting in `cwd`; kill it after `timeout` seconds."""
+             timeout: float = 300.0, icount_shift: int = 0, reboot: bool = False) -> QemuRun:
+    """Run an image with semihosting in `cwd`; kill it after `timeout` seconds.
+
+    icount_shift: each instruction takes 2**shift ns of virtual time (0: 1 ns, the
+    figures' runs; the timer sees instructions at that rate). reboot: a system reset
+    restarts the image (RAM kept) instead of ending the emulator (-no-reboot)."""
     cmd = ["qemu-system-arm", "-M", machine, "-nographic", "-monitor", "none",
            "-semihosting-config", "enable=on,target=native",
-           "-icount", "shift=0,align=off,sleep=off", "-no-reboot", "-kernel", str(elf)]
+           "-icount", f"shift={int(icount_shift)},align=off,sleep=off",
+           *([] if reboot else ["-no-reboot"]), "-kernel", str(elf)]
     if plugin:
         cmd += ["-plugin", ",".join(plugin)]
     t0 = time.monotonic()

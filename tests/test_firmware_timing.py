@@ -1,0 +1,208 @@
+"""Firmware timing faults under QEMU: the SysTick control loop's overrun detection and
+safe state, and the fault record kept across a reset.
+
+QEMU models no cycle timing: with `-icount shift=S` every instruction takes 2**S ns of
+virtual time, and the SysTick counts the 25 MHz processor clock in that time. The
+figures' runs use shift=0 (1 ns per instruction: a 500 us control period is 500,000
+instructions, no step can overrun it). These tests run shift=5, 32 ns per instruction,
+about one instruction per 25 MHz clock cycle (40 ns), the rate of a Cortex-M4 running
+straight-line code: the period is then about 15,600 instructions, and a step slowed by
+a busy loop (the PIL build's SLOW_LOOPS) outlasts it. The timing is an approximation
+(no pipeline, no wait states, no cache), the detection logic is exact.
+
+Every test runs (a missing tool is a failure, not a skip)."""
+from __future__ import annotations
+
+import dataclasses
+import functools
+import os
+import re
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dynogen import registry
+from dynogen.config import load_config
+from dynogen.verify.pil import (TARGETS, build_image, default_c_dirs, read_firmware_results,
+                                run_qemu, symbols)
+from dynogen.verify.reference import run_reference
+from dynogen.verify.vectors import VectorSet, write_vectors
+
+GEN_DIR = Path(os.environ.get("DYNOGEN_FW_GEN_DIR") or default_c_dirs()[1])
+CFG = load_config()
+MODEL = registry.get(registry.DEFAULT)
+#: instructions take 2**5 ns (see the module docstring)
+SHIFT = 5
+NS_PER_INSTRUCTION = 2 ** SHIFT
+SYSCLK_HZ = 25_000_000
+PERIOD_S = CFG.controller.sample_time
+PERIOD_COUNTS = round(PERIOD_S * SYSCLK_HZ)
+#: busy-loop iterations: each is a handful of instructions (a store, an add, a compare,
+#: a branch), so these make the tick about 1.5 periods and about 0.6 of a period long at
+#: SHIFT (the under-period build's measured response time is checked below)
+LOOPS_OVER = 6000
+LOOPS_UNDER = 2000
+#: the first slowed tick of the trip runs
+SLOW_FROM = 20
+STEPS = 200
+NO_TICK = 0xFFFFFFFF
+FAULT_OVERRUN = 1
+
+
+@functools.lru_cache(maxsize=None)
+def vectors() -> VectorSet:
+    """One sequence with the controller enabled and a speed error, so that the reference
+    commands a torque at every step (a zero command after a trip is then the safe
+    state, not the controller's output)."""
+    names = tuple(s.name for s in MODEL.inputs)
+    k = np.arange(STEPS)
+    values = {"omega_ref": 100.0 + 0.05 * k, "domega_ref": np.full(STEPS, 100.0),
+              "omega_meas": 95.0 + 0.04 * k, "fx_max": np.full(STEPS, 2000.0),
+              "enable": np.ones(STEPS)}
+    assert set(names) == set(values), names
+    data = np.column_stack([values[n] for n in names])
+    return VectorSet(names, data, [("enabled, speed error", STEPS)], None)
+
+
+@functools.lru_cache(maxsize=None)
+def reference(precision: str):
+    return run_reference(MODEL, vectors(), precision, params=MODEL.params_from_config(CFG))
+
+
+def pil_run(tmp: Path, target: str, precision: str, slow=None, cfg=CFG):
+    """Build the PIL image (slowed if `slow`), play the vectors at SHIFT; the results."""
+    build = build_image(target, precision, "pil", tmp / "build", gen_dir=GEN_DIR, model=MODEL,
+                        cfg=cfg, slow=slow)
+    run_dir = tmp / "run"
+    run_dir.mkdir()
+    write_vectors(run_dir / "vectors.dgv", vectors(), precision)
+    run = run_qemu(TARGETS[target].machine, build.elf, run_dir, timeout=60, icount_shift=SHIFT)
+    assert not run.timed_out and run.returncode == 0, run.console
+    res = read_firmware_results(run_dir / "results.dgr", MODEL, MODEL.params_from_config(cfg))
+    assert res.n_steps == STEPS and res.metrics["ticks"] == STEPS
+    assert res.metrics["overrun_trip_count"] == cfg.controller.overrun_trip_count
+    m = res.metrics
+    # the figures (pytest -s shows them)
+    print(f"\n{target} {precision} slow={slow} N={m['overrun_trip_count']}: {m['ticks']} ticks, "
+          f"{m['overruns']} overruns (longest run {m['overrun_run_max']}), fault code "
+          f"{m['fault_code']}, trip tick {m['trip_tick'] if m['trip_tick'] != NO_TICK else '-'}, "
+          f"longest on-time tick {m['response_max_counts']} counts = "
+          f"{m['response_max_counts'] / SYSCLK_HZ * 1e6:.1f} us of {PERIOD_S * 1e6:.0f} us "
+          f"(QEMU {run.seconds:.2f} s)")
+    return res
+
+
+def same_bits(a: np.ndarray, b: np.ndarray) -> bool:
+    return a.dtype == b.dtype and a.tobytes() == b.tobytes()
+
+
+@pytest.mark.parametrize("target,precision", [("cortex-m4f", "f32"), ("cortex-m7", "f64")])
+def test_normal_build_has_no_overrun(tmp_path, target, precision):
+    """The unslowed step keeps its period: no overrun, no fault, every output and state
+    element the reference's; the longest tick is a few percent of the period."""
+    res = pil_run(tmp_path, target, precision)
+    m = res.metrics
+    assert m["overruns"] == 0 and m["overrun_run_max"] == 0
+    assert m["fault_code"] == 0 and m["trip_tick"] == NO_TICK
+    # the longest tick, from the SysTick expiry to the outputs: about 1000 instructions
+    # (step, tick, exception entry) at 32 ns, i.e. 30-60 us of the 500 us period
+    assert 0.02 * PERIOD_COUNTS < m["response_max_counts"] < 0.2 * PERIOD_COUNTS, m
+    ref = reference(precision)
+    for (name, got), (_, want) in zip(res.signals(), ref.signals()):
+        assert same_bits(got, want), name
+
+
+def test_step_slowed_within_its_period_is_no_overrun(tmp_path):
+    """A tick made about 0.6 periods long by the busy loop is late but keeps its period:
+    the detector does not count it (the measured response time shows it is slowed)."""
+    res = pil_run(tmp_path, "cortex-m4f", "f32", slow=(LOOPS_UNDER, 0, 0))
+    m = res.metrics
+    assert 0.4 * PERIOD_COUNTS < m["response_max_counts"] < 0.9 * PERIOD_COUNTS, m
+    assert m["overruns"] == 0 and m["fault_code"] == 0 and m["trip_tick"] == NO_TICK
+    assert same_bits(res.outputs["torque_cmd"], reference("f32").outputs["torque_cmd"])
+
+
+@pytest.mark.parametrize("trip", [CFG.controller.overrun_trip_count, 5])
+def test_slowed_step_trips_after_n_consecutive_overruns(tmp_path, trip):
+    """From tick SLOW_FROM on every tick is about 1.5 periods long. Each counts as an
+    overrun; the trip-th in a row latches the safe state: fault code set, torque
+    command zero from that tick on, while the controller is still stepped (status and
+    state stay the reference's). N is the configuration's (and a changed
+    configuration's: the firmware takes it from the configuration it is built with)."""
+    cfg = CFG
+    if trip != CFG.controller.overrun_trip_count:
+        cfg = dataclasses.replace(CFG, controller=dataclasses.replace(
+            CFG.controller, overrun_trip_count=trip))
+    res = pil_run(tmp_path, "cortex-m4f", "f32", slow=(LOOPS_OVER, SLOW_FROM, 0), cfg=cfg)
+    m = res.metrics
+    assert m["overruns"] == STEPS - SLOW_FROM
+    assert m["overrun_run_max"] == STEPS - SLOW_FROM
+    assert m["fault_code"] == FAULT_OVERRUN
+    first_safe = SLOW_FROM + trip - 1
+    assert m["trip_tick"] == first_safe
+    ref = reference("f32")
+    got_t, ref_t = res.outputs["torque_cmd"], ref.outputs["torque_cmd"]
+    assert np.all(ref_t != 0.0)                       # the controller commands a torque
+    assert same_bits(got_t[:first_safe], ref_t[:first_safe])   # overruns before N: counted only
+    assert np.all(got_t[first_safe:] == 0.0)          # safe state, latched to the end
+    for (name, got), (_, want) in zip(res.signals(), ref.signals()):
+        if name != "torque_cmd":
+            assert same_bits(got, want), name
+
+
+def test_runs_shorter_than_n_are_counted_but_do_not_trip(tmp_path):
+    """Runs of N-1 slowed ticks, each followed by one at full speed: every slowed tick is
+    an overrun, none is the N-th in a row, so the torque is never cut."""
+    n = CFG.controller.overrun_trip_count
+    if n == 1:
+        pytest.fail("overrun_trip_count = 1: every overrun trips, no run can be shorter")
+    res = pil_run(tmp_path, "cortex-m4f", "f32", slow=(LOOPS_OVER, 0, n - 1))
+    m = res.metrics
+    slowed = int(np.sum(np.arange(STEPS) % n < n - 1))
+    assert m["overruns"] == slowed and m["overrun_run_max"] == n - 1
+    assert m["fault_code"] == 0 and m["trip_tick"] == NO_TICK
+    assert same_bits(res.outputs["torque_cmd"], reference("f32").outputs["torque_cmd"])
+
+
+_RECORD = re.compile(r"dynogen-fw: FAULT RECORD((?: \w+=0x[0-9a-f]{8})+) frame=([01])")
+CFSR_PRECISERR = 1 << 9
+CFSR_BFARVALID = 1 << 15
+HFSR_FORCED = 1 << 30
+XPSR_THUMB = 1 << 24
+
+
+@pytest.mark.parametrize("target", ["cortex-m4f", "cortex-m7"])
+def test_bus_fault_is_recorded_across_the_reset(tmp_path, target):
+    """The deliberate-fault build 3 loads from an address no device decodes, with the
+    production fault reaction (record, zero torque, system reset). QEMU restarts the
+    image keeping the RAM; the second boot finds the record in .noinit and reports it.
+    The recorded frame and fault registers are checked against the image: the PC is a
+    load instruction in main, BFAR is the address the link placed fw_test_unmapped at."""
+    tgt = TARGETS[target]
+    build = build_image(target, tgt.default_precision, "pil", tmp_path / "build",
+                        gen_dir=GEN_DIR, model=MODEL, fault_test=3)
+    run = run_qemu(tgt.machine, build.elf, tmp_path, timeout=30, reboot=True)
+    assert not run.timed_out and run.returncode == 3, run.console      # PIL_EXIT_FAULT
+    records = _RECORD.findall(run.console)
+    assert len(records) == 1, run.console
+    rec = {k: int(v, 16) for k, v in re.findall(r"(\w+)=(0x[0-9a-f]{8})", records[0][0])}
+    assert records[0][1] == "1" and rec["count"] == 1 and rec["exc"] == 3     # HardFault
+    syms = symbols(build.elf)
+    assert rec["cfsr"] == CFSR_PRECISERR | CFSR_BFARVALID, hex(rec["cfsr"])   # precise data bus error
+    assert rec["hfsr"] == HFSR_FORCED                 # escalated: BusFault is not enabled
+    nm = subprocess.run(["arm-none-eabi-nm", str(build.elf)], capture_output=True, text=True,
+                        check=True).stdout
+    unmapped = re.search(r"^([0-9a-f]{8}) A fw_test_unmapped$", nm, re.M)
+    assert unmapped, "the link placed no fw_test_unmapped"
+    assert rec["bfar"] == int(unmapped.group(1), 16) != 0
+    main_lo, main_size = syms["main"]
+    assert main_lo <= rec["pc"] < main_lo + main_size, hex(rec["pc"])
+    dis = subprocess.run(["arm-none-eabi-objdump", "-d", f"--start-address={rec['pc']:#x}",
+                          f"--stop-address={rec['pc'] + 4:#x}", str(build.elf)],
+                         capture_output=True, text=True, check=True).stdout
+    insn = re.search(rf"^\s*{rec['pc']:x}:\s+(?:[0-9a-f]{{4}} ?){{1,2}}\s+(\S+)", dis, re.M)
+    assert insn and insn.group(1).startswith("ldr"), dis
+    assert rec["xpsr"] & XPSR_THUMB and rec["xpsr"] & 0x1FF == 0     # thread mode, Thumb
+    assert rec["exc_return"] in (0xFFFFFFF9, 0xFFFFFFE9)   # thread mode on the main stack
