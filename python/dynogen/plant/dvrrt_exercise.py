@@ -27,8 +27,8 @@ entry); `scale` shortens the others, to 2000 samples at least.
 
 `coverage_params` also gives corner sets, each with its own short drive (the campaign
 runs it instead of the vector set), for the guards no drive of a normal vehicle reaches.
-Each is a configuration the schema accepts (the changed configuration fields are checked
-against their ranges, `configured`) with a chosen start and scenario tables:
+Each changes configuration fields only within the schema's ranges (checked by
+`configured`), with a chosen start and scenario tables:
 - the reset's driver inside a steep lane change (cos of the path heading below the
   0.1 floor, the blend and slope of a transition), with no integral headroom
   (driver.integral_limit = 0) and a reference far above the speed; and the reset at
