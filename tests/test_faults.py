@@ -41,7 +41,7 @@ class Bench:
     def step(self, **changes) -> dict:
         self.k += 1
         u = {"omega_ref": 100.0, "ref_time": self.k * TS, "omega_meas": 100.0 + 0.1 * (self.k % 2),
-             "torque_cmd": 40.0, "ctrl_status": 0.0, "t_dyno": self.t_dyno, "t_shaft": 0.0,
+             "ctrl_torque": 40.0, "ctrl_status": 0.0, "t_dyno": self.t_dyno, "t_shaft": 0.0,
              "t_dm": 20.0, "enable": 1.0, "periods": 1.0, "reset": 0.0}
         u.update(changes)
         self.s, out = sv.step(self.s, u, self.p, FLOAT64)
@@ -54,35 +54,35 @@ def test_a_healthy_bench_passes_the_command_unchanged_and_never_trips():
     bench = Bench()
     for k in range(400):
         cmd = 40.0 * math.sin(k / 30.0)
-        out = bench.step(torque_cmd=cmd)
-        assert _bits(out["torque_cmd"]) == _bits(cmd) and out["fault"] == 0.0 and out["tripped"] == 0.0
+        out = bench.step(ctrl_torque=cmd)
+        assert _bits(out["torque_cmd"]) == _bits(cmd) and out["status"] == 0.0 and out["tripped"] == 0.0
 
 
 def test_a_trip_latches_ramps_to_zero_within_ramp_time_and_releases_only_on_a_healthy_reset():
     bench = Bench()
     for _ in range(50):
-        bench.step(torque_cmd=150.0)
-    out = bench.step(torque_cmd=150.0, omega_meas=math.nan)             # encoder dropout
-    assert int(out["fault"]) & 2 and out["tripped"] == 1.0              # ENCODER
+        bench.step(ctrl_torque=150.0)
+    out = bench.step(ctrl_torque=150.0, omega_meas=math.nan)             # encoder dropout
+    assert int(out["status"]) & 2 and out["tripped"] == 1.0              # ENCODER
     ramp = [out["torque_cmd"]]
     while bench.k < 200:
-        out = bench.step(torque_cmd=150.0)                              # the controller insists
+        out = bench.step(ctrl_torque=150.0)                              # the controller insists
         ramp.append(out["torque_cmd"])
     # from the limit to zero in ramp_time, monotonic, then free-wheeling
     first_zero = ramp.index(0.0)
     assert first_zero * TS <= CFG.supervisor.ramp_time + 1e-12
     assert all(a >= b for a, b in zip(ramp, ramp[1:])) and out["safe"] == 1.0
-    assert int(out["fault"]) & 2, "the fault stays latched with healthy inputs and no reset"
+    assert int(out["status"]) & 2, "the fault stays latched with healthy inputs and no reset"
     out = bench.step(reset=1.0, omega_meas=math.nan)                    # a fault present: refused
     assert out["tripped"] == 1.0 and out["torque_cmd"] == 0.0
     out = bench.step(reset=1.0)
-    assert out["fault"] == 0.0 and out["tripped"] == 0.0 and out["torque_cmd"] == 40.0
+    assert out["status"] == 0.0 and out["tripped"] == 0.0 and out["torque_cmd"] == 40.0
 
 
 @pytest.mark.parametrize("change,bit", [
     ({"omega_meas": CFG.supervisor.overspeed_limit + 1.0}, "OVERSPEED"),
     ({"t_shaft": CFG.supervisor.shaft_torque_trip + 1.0}, "SHAFT_OVERLOAD"),
-    ({"torque_cmd": math.inf}, "CONTROLLER"),
+    ({"ctrl_torque": math.inf}, "CONTROLLER"),
     ({"periods": 2.0}, "LOST_SAMPLE"),
     ({"periods": CFG.supervisor.lost_periods_max + 1.0}, "TIMING"),
     ({"t_dm": 20.0 + CFG.supervisor.dut_torque_step_max + 1.0}, "DUT_TORQUE_STEP"),
@@ -92,7 +92,7 @@ def test_each_immediate_check_sets_its_bit(change, bit):
     for _ in range(20):
         bench.step()
     out = bench.step(**change)
-    assert campaign.names_of(int(out["fault"])) == [bit] or bit in campaign.names_of(int(out["fault"]))
+    assert bit in campaign.names_of(int(out["status"]))
     assert (out["tripped"] == 1.0) == (bit in campaign.TRIPS)
 
 
@@ -103,8 +103,8 @@ def test_timed_checks_wait_their_configured_time():
     stale_time = bench.k * TS
     n = int(round(CFG.supervisor.reference_timeout / TS))
     for i in range(n):                                     # tolerated for reference_timeout
-        assert bench.step(ref_time=stale_time)["fault"] == 0.0, i
-    assert campaign.names_of(int(bench.step(ref_time=stale_time)["fault"])) == ["REFERENCE"]
+        assert bench.step(ref_time=stale_time)["status"] == 0.0, i
+    assert campaign.names_of(int(bench.step(ref_time=stale_time)["status"])) == ["REFERENCE"]
 
 
 def test_the_injectors_pass_every_value_through_outside_their_window():
@@ -188,3 +188,14 @@ def test_a_missed_criterion_is_reported():
     passed, missed = campaign.judge(fig, fault, cfg)
     assert not passed and fig["detected"] is False and "not detected" in missed[0]
     assert np.all(trace["fault_l"] == 0.0)
+
+
+def test_the_supervisor_on_the_m4f_detects_as_the_loop_does(tmp_path):
+    """PIL subset: the loop's supervisor inputs through the f32 supervisor on the
+    Cortex-M4F, bit for bit against the Python reference, the same detection latencies."""
+    from dynogen.faults import pil
+    res = pil.run_subset(CFG, tmp_path, faults=("encoder-nan", "dyno-torque-loss", "lost-samples"),
+                         targets=(("cortex-m4f", "f32"),))
+    m4f = res["targets"]["cortex-m4f"]
+    assert m4f["equivalent"] and m4f["same_results"], m4f
+    assert all(c["latency_s"] is not None for c in m4f["cases"])

@@ -16,7 +16,7 @@ from dynogen.scenarios.definitions import build_scenario
 from dynogen.sil.loop import run_sil
 
 CFG = load_config()
-PLANT = ("vcu", "drive-motor", "dvrrt", "bench")
+PLANT = ("vcu", "drive-motor", "dvrrt", "bench", "supervisor")
 DURATION = 1.0
 
 

@@ -40,7 +40,7 @@ def test_read_back_bit_for_bit(dlc_trace, tmp_path):
     for column in sim.COLUMNS:
         got = back[column]
         want = dlc_trace[column]
-        if column.startswith("status_"):
+        if column.startswith(("status_", "fault_")):
             assert got.dtype == np.uint32, column
             assert np.array_equal(got, want.astype(np.uint32)) and np.array_equal(
                 got.astype(np.float64), want), column

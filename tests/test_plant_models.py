@@ -8,8 +8,8 @@
   targets, references no libm, heap or stdio symbol, and MISRA finds nothing;
 - open loop, the C equals the float reference bit for bit (every output and state
   element, every step, gcc -O2 and clang -O0; binary32 against numpy.float32 op by op);
-- closed loop, the generated C of the four plant models in the scenario loop (Python
-  controllers) reproduces the Python run's trace bit for bit.
+- closed loop, the generated C of the four plant models and the supervisor in the
+  scenario loop (Python controllers) reproduces the Python run's trace bit for bit.
 """
 from __future__ import annotations
 
@@ -40,7 +40,9 @@ PRECISIONS = {"dvrrt": ("f64",), "vcu": ("f64", "f32"), "drive-motor": ("f64", "
 def c_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("plant") / "c"
     from dynogen.codegen import generate
-    result = generate.generate(CFG, [registry.get(n) for n in PLANT], ("f64", "f32"))
+    # the plant models, and the supervisors the loop steps between controller and bench
+    result = generate.generate(CFG, [registry.get(n) for n in PLANT + ("supervisor",)],
+                               ("f64", "f32"))
     generate.write_files(result.files, out)
     return out
 
@@ -173,9 +175,10 @@ def test_bench_parameters_are_the_exact_discretisation_per_sub_step():
 
 @pytest.mark.parametrize("scenario", ["dlc", "split-mu"])
 def test_generated_plant_in_the_loop_reproduces_the_python_trace(c_dir, tmp_path, scenario):
-    """The four plant models' C (gcc -O2) in the scenario loop, stepped in the schedule's
-    order, with the Python reference controllers: the trace equals the all-Python run's
-    in every column, bit for bit (2 s; on split-mu from where the strip is reached)."""
+    """The four plant models' and the supervisor's C (gcc -O2) in the scenario loop,
+    stepped in the schedule's order, with the Python reference controllers: the trace
+    equals the all-Python run's in every column, bit for bit (2 s; on split-mu from where
+    the strip is reached)."""
     libs = {}
 
     def make_plant(inst, model, params):

@@ -133,7 +133,7 @@ def test_the_harness_follows_the_schedule():
     assert order == sorted(order)
     paired = harness.plan(ctrl, "f64", params)
     assert [u.label for u in paired.units if u.pair] == ["dm_l+dm_r", "ctrl_l+ctrl_r",
-                                                          "bench_l+bench_r"]
+                                                          "sup_l+sup_r", "bench_l+bench_r"]
     assert sorted(i.name for u in paired.units for i in u.instances) == sorted(
         name for name, _m, _w in sim.SCHEDULE)
     f32 = harness.plan(ctrl, "f32", instance_params(ctrl, CFG, build_scenario("dlc", CFG)))

@@ -37,6 +37,11 @@ def register(sub) -> None:
                    help="bench configuration TOML, only what differs from the shipped bench.toml")
     configuration.add_set_argument(p)
     p.add_argument("--workers", type=int, default=2, help="cases run at once (default 2)")
+    p.add_argument("--pil", action="store_true",
+                   help="also play a subset of the faults through the generated supervisor on "
+                        "the Cortex-M7 (f64) and the Cortex-M4F (f32) under QEMU, and compare "
+                        "its detections with the loop's (needs gcc-arm-none-eabi, newlib and "
+                        "qemu-system-arm)")
     p.add_argument("--out", type=Path, required=True, help="output folder (replaced when complete)")
     p.set_defaults(run=run)
 
@@ -57,16 +62,29 @@ def run(args: argparse.Namespace) -> int:
     def progress(msg: str) -> None:
         print(f"  [{time.monotonic() - started:6.1f} s] {msg}", file=sys.stderr, flush=True)
 
-    with staged_output(args.out) as out:
-        result = campaign.run_campaign(cfg, model, args.precision, scenarios, args.workers, progress)
-        result["config"] = record
-        result["wall_s"] = time.monotonic() - started
-        (out / "faults.json").write_text(json.dumps(result, indent=1, allow_nan=False) + "\n")
-        text = campaign.markdown(result)
-        (out / "faults.md").write_text(text)
+    from ..verify.pil import PilError
+    try:
+        with staged_output(args.out) as out:
+            result = campaign.run_campaign(cfg, model, args.precision, scenarios, args.workers, progress)
+            text = campaign.markdown(result)
+            if args.pil:
+                from ..faults import pil
+                from ..verify.pil import check_tools
+                check_tools()                  # ToolMissing names the Debian packages
+                result["pil"] = pil.run_subset(cfg, out, args.controller, progress)
+                text += pil.markdown(result["pil"])
+            result["config"] = record
+            result["wall_s"] = time.monotonic() - started
+            (out / "faults.json").write_text(json.dumps(result, indent=1, allow_nan=False) + "\n")
+            (out / "faults.md").write_text(text)
+    except PilError as exc:
+        print(f"dynogen faults: PIL: {exc}; nothing written", file=sys.stderr)
+        return 1
     print(text, end="")
     s = result["summary"]
     ok = s["passed"] == s["cases"] and s["tolerated_passed"] == s["tolerated"] and s["nominal_passed"]
+    if "pil" in result:
+        ok = ok and all(t["same_results"] for t in result["pil"]["targets"].values())
     print(f"dynogen faults: {s['passed']} of {s['cases']} cases met their criteria "
           f"({s['detected']} detected) in {result['wall_s']:.1f} s; results in {args.out}",
           file=sys.stderr)

@@ -30,7 +30,7 @@ with its reason there; timers count samples, so they are exact in both precision
   9. the device under test: its DM torque changing by more than dut_torque_step_max in
      one sample, or not finite, is a warning (DUT_TORQUE_STEP): the dyno keeps
      controlling the speed.
-Each fault and warning latches into the fault word. On any trip the output torque is
+Each fault and warning latches into the fault word (the output `status`). On any trip the output torque is
 ramped from the last command sent to zero by ramp_rate (the dyno limit in ramp_time),
 whatever the controller asks, then the dyno free-wheels (zero torque, `safe` = 1). The
 latches clear only on `reset` with no trip condition present; until a trip the
@@ -81,7 +81,7 @@ INPUTS = (
            doc="the real-time model's timestamp of the reference (must advance)"),
     Signal("omega_meas", unit="rad/s", range=("-overspeed_limit", "overspeed_limit"),
            doc="measured dyno speed (encoder)"),
-    Signal("torque_cmd", unit="N*m", range=("-torque_max", "torque_max"),
+    Signal("ctrl_torque", unit="N*m", range=("-torque_max", "torque_max"),
            doc="the speed controller's dyno torque command"),
     Signal("ctrl_status", unit="1", range=(0.0, 63.0),
            doc="the speed controller's status word DYNOGEN_STATUS_*"),
@@ -99,7 +99,8 @@ INPUTS = (
 )
 OUTPUTS = (
     Signal("torque_cmd", unit="N*m", doc="dyno torque command sent to the inverter"),
-    Signal("fault", unit="1", ctype="uint32", doc="latched faults and warnings DYNOGEN_SUP_FAULT_*"),
+    Signal("status", unit="1", ctype="uint32",
+           doc="the fault word: latched faults and warnings DYNOGEN_SUP_FAULT_*"),
     Signal("tripped", unit="1", doc="1: in the safe state (ramping down or free-wheeling)"),
     Signal("safe", unit="1", doc="1: the ramp is done, the dyno free-wheels"),
 )
@@ -207,7 +208,7 @@ def step(state: dict, inputs: dict, p: dict, ops) -> tuple[dict, dict]:
     zero, one = c(0.0), c(1.0)
     primed = s["primed"] > c(0.5)
     clean = {name: ops.where(_finite(u[name], ops), u[name], zero)
-             for name in ("omega_ref", "ref_time", "omega_meas", "torque_cmd", "ctrl_status",
+             for name in ("omega_ref", "ref_time", "omega_meas", "ctrl_torque", "ctrl_status",
                           "t_dyno", "t_shaft", "t_dm")}
     ok = {name: _finite(u[name], ops) for name in clean}
 
@@ -247,7 +248,7 @@ def step(state: dict, inputs: dict, p: dict, ops) -> tuple[dict, dict]:
     input_fault = ops.logic_or(ops.logic_not(ok["ctrl_status"]),
                                _bit(clean["ctrl_status"], STATUS_INPUT_FAULT, ops))
     controller_count = _count(input_fault, s["controller_count"], ops)
-    controller = ops.logic_or(ops.logic_not(ok["torque_cmd"]),
+    controller = ops.logic_or(ops.logic_not(ok["ctrl_torque"]),
                               controller_count > p["controller_samples"])
 
     # 7. enable chatter: a leaky count of the line's changes
@@ -281,7 +282,7 @@ def step(state: dict, inputs: dict, p: dict, ops) -> tuple[dict, dict]:
 
     # the safe state: ramp the last command sent to zero, then free-wheel
     ramped = _toward_zero(s["torque_out"], p["ramp_step"], ops)
-    torque_out = ops.where(tripped, ramped, clean["torque_cmd"])
+    torque_out = ops.where(tripped, ramped, clean["ctrl_torque"])
     safe = ops.logic_and(tripped, torque_out == zero)
     t_max = p["torque_max"]
     sent = ops.fmin(ops.fmax(torque_out, -t_max), t_max)      # what the dyno loop follows
@@ -301,7 +302,7 @@ def step(state: dict, inputs: dict, p: dict, ops) -> tuple[dict, dict]:
         "t_expected": sent + (clean["t_dyno"] - sent) * p["dyno_lag"],
         "torque_out": torque_out, "tripped": _flag(tripped, ops), **latches,
     }
-    outputs = {"torque_cmd": torque_out, "fault": fault, "tripped": _flag(tripped, ops),
+    outputs = {"torque_cmd": torque_out, "status": fault, "tripped": _flag(tripped, ops),
                "safe": _flag(safe, ops)}
     return new_state, outputs
 
@@ -319,6 +320,6 @@ MODEL = Model(
     algorithm=__doc__[__doc__.index("Every control"):], inputs=INPUTS, outputs=OUTPUTS,
     state_signals=lambda p: STATE, param_signals=lambda p: PARAMS,
     params_from_config=params_from_config, initial_state=initial_state, step=step,
-    traced_modules=(input_guard, sys.modules[__name__]), status_bits=STATUS_BITS, status_output="fault",
+    traced_modules=(input_guard, sys.modules[__name__]), status_bits=STATUS_BITS,
     status_prefix="DYNOGEN_SUP_FAULT", drive_parts=drive_parts,
     title="Safety supervisor of the dynamometer")

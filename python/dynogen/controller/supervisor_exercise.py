@@ -29,7 +29,7 @@ def _healthy(n: int, p: dict, ts: float, rng, sign: float) -> dict[str, np.ndarr
         t_dyno[i] = level
         level = torque[i] + (level - torque[i]) * p["dyno_lag"]
     return {"omega_ref": omega_ref, "ref_time": (k + 1) * ts,
-            "omega_meas": omega_ref + rng.uniform(-0.5, 0.5, n), "torque_cmd": torque,
+            "omega_meas": omega_ref + rng.uniform(-0.5, 0.5, n), "ctrl_torque": torque,
             "ctrl_status": np.zeros(n), "t_dyno": t_dyno, "t_shaft": rng.uniform(-5.0, 5.0, n),
             "t_dm": 20.0 + 5.0 * np.sin(2.0 * math.pi * k / 300.0), "enable": np.ones(n),
             "periods": np.ones(n), "reset": np.zeros(n)}
@@ -86,9 +86,9 @@ def _faults(p: dict) -> list[tuple[str, int, object]]:
         ("shaft nan", 2, setter("t_shaft", nan)),
         ("controller input fault", int(p["controller_samples"]) + 3, setter("ctrl_status", 8.0)),
         ("status nan", int(p["controller_samples"]) + 3, setter("ctrl_status", nan)),
-        ("command nan", 2, setter("torque_cmd", nan)),
-        ("command above the limit", 3, setter("torque_cmd", 1.5 * p["torque_max"])),
-        ("command below the limit", 3, setter("torque_cmd", -1.5 * p["torque_max"])),
+        ("command nan", 2, setter("ctrl_torque", nan)),
+        ("command above the limit", 3, setter("ctrl_torque", 1.5 * p["torque_max"])),
+        ("command below the limit", 3, setter("ctrl_torque", -1.5 * p["torque_max"])),
         ("enable chatter", 20, chatter),
         ("lost sample", 1, setter("periods", 2.0)),
         ("timing", 1, setter("periods", p["lost_periods_max"] + 1.0)),

@@ -74,7 +74,7 @@ def _controller_inputs(side: str) -> dict:
 
 def _supervisor_inputs(side: str) -> dict:
     return {"omega_ref": f"link_{side}.omega_ref", "ref_time": f"link_{side}.ref_time",
-            "omega_meas": f"link_{side}.omega_meas", "torque_cmd": f"ctrl_{side}.torque_cmd",
+            "omega_meas": f"link_{side}.omega_meas", "ctrl_torque": f"ctrl_{side}.torque_cmd",
             "ctrl_status": f"ctrl_{side}.status", "t_dyno": f"bench_{side}.t_dyno@prev",
             "t_shaft": f"bench_{side}.t_shaft@prev", "t_dm": f"dm_{side}.torque",
             "enable": f"link_{side}.enable", "periods": f"link_{side}.periods", "reset": 0.0}
@@ -149,7 +149,7 @@ _SIDE_SOURCES = {
     "T_model": "dvrrt.load_model_{s}", "T_cmd": "ctrl_{s}.torque_cmd", "T_dyno": "bench_{s}.t_dyno",
     "kp": "ctrl_{s}.kp", "ki": "ctrl_{s}.ki", "dydu": "ctrl_{s}.dydu",
     "inertia_torque": "ctrl_{s}.inertia_torque", "adhesion_torque": "ctrl_{s}.adhesion_torque",
-    "status": "ctrl_{s}.status", "fault": "sup_{s}.fault", "safe": "sup_{s}.safe",
+    "status": "ctrl_{s}.status", "fault": "sup_{s}.status", "safe": "sup_{s}.safe",
 }
 _WHEEL_SOURCES = {"Fz": "fz", "Fx": "fx", "Fy": "fy", "lambda": "slip", "alpha": "alpha", "mu": "mu"}
 
