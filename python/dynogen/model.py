@@ -69,8 +69,10 @@ class Model:
     drive_parts       optional (cfg, seed, scale) -> [(label, rows)]: long input
                       sequences added to the generic set (rows: inputs in declaration
                       order), for a model whose decisions only a long run reaches
-    coverage_params   optional cfg -> [(name, description, params)]: parameter sets the
-                      decision-coverage campaign adds to the configured one
+    coverage_params   optional cfg -> [(name, description, params[, drives])]: parameter
+                      sets the decision-coverage campaign adds to the configured one; with
+                      drives ([(label, rows)]) a set runs those sequences from reset in
+                      place of the vector set
     precisions        the precisions the model is generated in
     title             short title for the generated files' @brief (default: doc)
     """

@@ -333,7 +333,9 @@ def _model_section(result, name: str, md: dict, figures: list[str]) -> list[str]
           "(comparisons and logic); \"selects\" below counts both kinds. "
           "The counts are summed over a campaign: the vector set with the configured parameters "
           "and with the stress parameter sets that apply to the model (the C takes its parameters "
-          "at run time), each run also compared with the reference. A select never taken one way "
+          "at run time), and the model's own parameter sets, some with their own short drives "
+          "from reset (the table's parameters column says which), each run also compared with "
+          "the reference. A select never taken one way "
           "fails the run, unless an interval analysis of the C proves its condition constant for "
           "every input, state and parameter value (dead code: listed below; `--strict-coverage` "
           "fails on it too).", ""]
