@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 DEB_PACKAGES := gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm cppcheck clang frama-c-base
 OUT ?= out
 
-.PHONY: setup system-deps python-deps demo test bench clean
+.PHONY: setup system-deps python-deps demo test bench prove clean
 
 setup: system-deps python-deps
 
@@ -44,6 +44,11 @@ test: setup
 
 bench: setup
 	$(PY) benchmarks/run.py
+
+# Proof of no run-time error: Frama-C Eva over every generated step, both precisions
+# (report in $(OUT)/prove/prove.md; exit 1 on an undefined-behaviour alarm or an unargued NaN alarm).
+prove: setup
+	$(PY) -m dynogen prove --out $(OUT)/prove
 
 clean:
 	rm -rf $(OUT) build .pytest_cache

@@ -14,7 +14,7 @@ from . import __version__
 from .config import ConfigError
 from .registry import RegistryError
 
-COMMANDS = ("models", "simulate", "codegen", "verify", "pil", "sil", "fmu", "a2l", "campaign", "faults")
+COMMANDS = ("models", "simulate", "codegen", "verify", "pil", "sil", "fmu", "a2l", "campaign", "faults", "prove")
 
 
 def build_parser() -> argparse.ArgumentParser:
