@@ -12,7 +12,8 @@ import pytest
 
 from dynogen.config import load_config
 from dynogen.controller import ControllerRunner, supervisor as sv
-from dynogen.faults import campaign, catalogue, injector
+from dynogen.faults import campaign, catalogue
+from dynogen.plant import fault_injection as injector
 from dynogen.model import params_in
 from dynogen.ops import FLOAT64
 from dynogen.scenarios import simulate as S

@@ -20,7 +20,7 @@ import math
 from dataclasses import dataclass
 from typing import Callable
 
-from . import injector
+from ..plant import fault_injection as injector
 
 SIDE = "l"
 #: injection times per scenario, s: cruise, the manoeuvre, and late in the run

@@ -19,7 +19,7 @@ steps, so a C loop of them computes the same bits):
   5. sup_l/_r  the safety supervisors (`controller.supervisor`): the controller's
                command passes to the dyno unchanged until a trip, then the safe state;
   6. bench_l/_r the bench sides over the sample in plant sub-steps, and the encoder.
-`FAULT_SCHEDULE` is the same loop with fault injectors (`faults.injector`) at the DM
+`FAULT_SCHEDULE` is the same loop with fault injectors (`plant.fault_injection`) at the DM
 commands, on the links to the dyno controllers and before the dynos; with no fault they
 pass every value through, and `SCHEDULE` is that schedule without them.
 A source "inst.signal" is the output of an instance earlier in the same sample,
@@ -40,7 +40,7 @@ import numpy as np
 from .. import registry
 from ..config import BenchConfig
 from ..model import params_in
-from ..faults import injector
+from ..plant import fault_injection as injector
 from ..ops import FLOAT64
 from .definitions import Scenario
 
@@ -60,7 +60,7 @@ CONTROLLER = "speed-controller"
 def _link_inputs(side: str) -> dict:
     """What reaches a side's dyno controller: the references of the real-time model, its
     timestamp, the encoder speed of the previous sample, the enable line and the control
-    periods since the last step (the channels of `faults.injector.LINK`)."""
+    periods since the last step (the channels of `plant.fault_injection.LINK`)."""
     return {"omega_meas": f"bench_{side}.omega_meas@prev", "omega_ref": f"dvrrt.omega_ref_{side}",
             "domega_ref": f"dvrrt.domega_ref_{side}", "fx_max": f"dvrrt.fx_max_{side}",
             "load_model": f"dvrrt.load_model_{side}", "ref_time": "dvrrt.time",
@@ -91,7 +91,7 @@ def _side(side: str) -> tuple:
     )
 
 
-#: one control sample with the fault injectors in place (`faults.injector`): at the DM
+#: one control sample with the fault injectors in place (`plant.fault_injection`): at the DM
 #: commands (dut_*), on the links to the dyno controllers (link_*) and between the
 #: supervisors and the dynos (dyno_*); (instance, model, {input: source}) in step order
 FAULT_SCHEDULE = (

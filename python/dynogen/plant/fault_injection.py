@@ -16,8 +16,8 @@ binary64 values).
 Three placements per side, one model each (`MODELS`): at the device under test's
 command (`fault-dut`), on the link from the real-time model and the encoder to the dyno
 controller (`fault-link`), and between the supervisor and the dyno inverter
-(`fault-dyno`). They are bench equipment, not bench models: they are not registered,
-and only the campaign's schedule holds them.
+(`fault-dyno`). They stand in for the bench's faulty hardware, not for a part of the bench: they are
+not registered, and only the full schedule holds them (`faults` runs it).
 """
 from __future__ import annotations
 
