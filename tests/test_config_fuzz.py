@@ -210,7 +210,16 @@ COMMANDS = {
     "sil": ["--scenario", "dlc", "--no-plots", "--out", "{out}"],
     "fmu": ["--out", "{out}.fmu"],
     "a2l": ["--elf", "{out}.elf", "--out", "{out}.a2l"],
+    "faults": ["--out", "{out}"],
+    "prove": ["--out", "{out}"],
 }
+
+
+def _commands_with_config() -> list[str]:
+    from dynogen.cli import build_parser
+    sub = next(a for a in build_parser()._actions if a.dest == "command")
+    return sorted(name for name, p in sub.choices.items()
+                  if any("--config" in a.option_strings for a in p._actions))
 
 
 @st.composite
@@ -249,7 +258,12 @@ def _run_command(command: str, case) -> None:
     TRIED[command] += 1
 
 
-@pytest.mark.parametrize("command", list(COMMANDS))
+def test_every_command_with_config_is_fuzzed():
+    missing = set(_commands_with_config()) - set(COMMANDS)
+    assert not missing, f"give the arguments of {sorted(missing)} in COMMANDS"
+
+
+@pytest.mark.parametrize("command", _commands_with_config())
 def test_every_command_refuses_malformed_configurations(command):
     @settings(max_examples=CLI_EXAMPLES, **SETTINGS)
     @given(bad_config_file())

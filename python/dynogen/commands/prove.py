@@ -36,6 +36,8 @@ def register(subparsers) -> None:
     parser.add_argument("--config", metavar="FILE", default=None,
                         help="bench configuration TOML of the generated C (default: the "
                              "shipped bench.toml): the input ranges")
+    from .configuration import add_set_argument
+    add_set_argument(parser)
     parser.add_argument("--c-dir", metavar="DIR", default=None,
                         help="folder of the generated C (default: the committed c_src/generated)")
     parser.add_argument("--arguments", metavar="FILE", default=None,
@@ -46,7 +48,7 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     from dynogen import registry
-    from dynogen.config import load_config
+    from . import configuration
     from dynogen.verify import eva, eva_arguments, prove, prove_report
     from dynogen.verify.sources import C_SRC, SourcesMissing, find_sources
 
@@ -57,7 +59,7 @@ def run(args) -> int:
     except registry.UnknownModel as exc:
         print(f"dynogen prove: {exc}", file=sys.stderr)
         return 2
-    cfg = load_config(args.config)           # ConfigError -> exit 2 (cli.main)
+    cfg = configuration.load(args)           # ConfigError -> exit 2 (cli.main)
     precisions = ("f64", "f32") if args.precision == "all" else (args.precision,)
     if args.c_dir is not None and not Path(args.c_dir).is_dir():
         print(f"dynogen prove: --c-dir {args.c_dir} is not a folder", file=sys.stderr)
@@ -84,6 +86,7 @@ def run(args) -> int:
                                  progress=lambda line: print(line, flush=True))
             doc = prove_report.document(proofs, version, time.perf_counter() - start,
                                         arguments_path.name)
+            doc["config"] = configuration.record(cfg, args)
             (staging / "prove.json").write_text(json.dumps(doc, indent=2) + "\n", "utf-8")
             (staging / "prove.md").write_text(prove_report.markdown(doc), "utf-8")
     except SourcesMissing as exc:
