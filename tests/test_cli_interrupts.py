@@ -144,7 +144,7 @@ def test_sigint_during_simulate_keeps_the_previous_output(tmp_path):
 def test_sigterm_during_codegen_writes_nothing(tmp_path):
     proc, work, tmpdir = _start(["codegen", "--model", "all", "--out", "gen"], tmp_path)
     _wait_for("the signal handler", lambda: _handler_installed(proc.pid), proc)
-    time.sleep(1.0)                                    # inside the generation
+    time.sleep(0.5)                                    # inside the generation
     proc.send_signal(signal.SIGTERM)
     _check_stopped(proc, work, tmpdir, signal.SIGTERM)
 
