@@ -1,6 +1,7 @@
 """Hypothesis-generated malformed configurations: wrong types and units, NaN, inf, values
-out of range, huge or empty arrays, deeply nested values, missing fields, duplicated
-tables and keys, unknown names, byte-order marks and bytes that are not UTF-8.
+out of range, huge or empty arrays, deeply nested values, missing fields, missing tables
+and keys (of a complete configuration), duplicated tables and keys, unknown names,
+byte-order marks and bytes that are not UTF-8.
 
 Each is refused with a ConfigError that names the key (or, for bytes that cannot be
 decoded, the file): through the loader for volume, and through `dynogen.cli.main` for a
@@ -191,6 +192,27 @@ def test_loader_bad_set_values_name_the_key(case):
     with pytest.raises(ConfigError) as err:
         parse_layered(None, "x", [f"{section}.{key}={value}"])
     assert f"{section}.{key}" in str(err.value)
+
+
+@settings(max_examples=LOADER_EXAMPLES // 6, **SETTINGS)
+@given(st.sampled_from(ENTRIES), st.booleans())
+def test_complete_configuration_missing_a_table_or_key_names_it(entry, whole_table):
+    # a complete configuration (parse_config: the shipped file, campaigns' texts) must
+    # give every table and key
+    import tomllib
+    from dynogen.config import parse_config
+    from dynogen.config.tomlwrite import dumps
+    section, key, _meta = entry
+    data = tomllib.loads(default_config_text())
+    if whole_table:
+        del data[section]
+    else:
+        del data[section][key]
+    TRIED["loader"] += 1
+    with pytest.raises(ConfigError) as err:
+        parse_config(dumps(data), "full.toml")
+    want = f"missing section [{section}]" if whole_table else f"{section}.{key} is missing"
+    assert want in str(err.value), str(err.value)
 
 
 def test_the_shipped_configuration_passes_the_same_loader():
