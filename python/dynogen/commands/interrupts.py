@@ -93,9 +93,23 @@ def _alive(pid: int) -> bool:
     return stat[stat.rfind(")") + 2:].split()[0] != "Z"
 
 
+#: helper processes of multiprocessing that end by themselves when this process exits,
+#: and whose early death makes multiprocessing print errors: left alone
+KEEP = (b"multiprocessing.resource_tracker", b"multiprocessing.forkserver")
+
+
+def _kept(pid: int) -> bool:
+    try:
+        cmdline = Path(f"/proc/{pid}/cmdline").read_bytes()
+    except OSError:
+        return False
+    return any(k in cmdline for k in KEEP)
+
+
 def terminate_children(grace_s: float = CHILD_GRACE_S) -> None:
-    """SIGTERM every process below this one; SIGKILL those still alive after `grace_s`."""
-    procs = descendants()
+    """SIGTERM every process below this one (but multiprocessing's resource tracker);
+    SIGKILL those still alive after `grace_s`."""
+    procs = [p for p in descendants() if not _kept(p)]
     for pid in procs:
         with contextlib.suppress(OSError):
             os.kill(pid, signal.SIGTERM)
