@@ -14,6 +14,10 @@
 #           every input from the model link (PIL variant only)
 # STATUS    1 (default): the outputs include the uint32 status | 0: no uint32 output
 # PERIOD_US control period in microseconds; 0 (default): the parameters' ts
+# SUPERVISOR 1 (default for a speed controller, production and pil): the control loop
+#           steps the safety supervisor (dynogen_sup_<prec>.c in GEN_DIR) after the
+#           controller, and its torque goes to the dyno | 0 (default for xcp, whose A2L
+#           describes one model; ROLE=model: 0): the controller's torque does
 # TARGET    cortex-m4f (QEMU mps2-an386, default precision f32)
 #           cortex-m7  (QEMU mps2-an500, default precision f64)
 # PRECISION f32 | f64  (f64 on cortex-m4f runs on software double precision)
@@ -87,14 +91,35 @@ ifneq ($(shell echo '$(PERIOD_US)' | grep -Ex '[0-9]{1,6}'),$(PERIOD_US))
 endif
 ifeq ($(ROLE),speed-controller)
   FW_SPEED := 1
+  # the XCP image's A2L describes one model: the controller alone by default there
+  ifeq ($(VARIANT),xcp)
+    SUPERVISOR ?= 0
+  else
+    SUPERVISOR ?= 1
+  endif
   ifneq ($(STATUS)$(PERIOD_US),10)
     $(error ROLE=speed-controller has the status output and the period ts: STATUS=1 PERIOD_US=0)
   endif
 else
   FW_SPEED := 0
+  SUPERVISOR ?= 0
+  ifneq ($(SUPERVISOR),0)
+    $(error the supervisor runs with a speed controller: ROLE=model builds SUPERVISOR=0)
+  endif
   ifeq ($(VARIANT),production)
     $(error the production firmware runs a speed controller: ROLE=model builds VARIANT=pil only)
   endif
+endif
+ifeq ($(filter $(SUPERVISOR),0 1),)
+  $(error SUPERVISOR must be 0 or 1, not '$(SUPERVISOR)')
+endif
+ifeq ($(SUPERVISOR)$(FW_SPEED),01)
+  ifneq ($(VARIANT),xcp)
+    SUP_SUFFIX := -nosup
+  endif
+endif
+ifeq ($(SUPERVISOR)$(VARIANT),1xcp)
+  SUP_SUFFIX := -sup
 endif
 ifeq ($(filter $(VARIANT),production pil xcp),)
   $(error VARIANT must be production, pil or xcp, not '$(VARIANT)')
@@ -131,8 +156,8 @@ ifneq ($(SLOW_LOOPS),0)
   SLOW_SUFFIX := -slow$(SLOW_LOOPS)-$(SLOW_FROM)-$(SLOW_RUN)
 endif
 
-NAME := $(MODEL)-fw-$(TARGET)-$(PRECISION)-$(VARIANT)$(FAULT_SUFFIX)$(SLOW_SUFFIX)
-OUT := $(BUILD)/$(MODEL)/$(TARGET)-$(PRECISION)-$(VARIANT)$(FAULT_SUFFIX)$(SLOW_SUFFIX)
+NAME := $(MODEL)-fw-$(TARGET)-$(PRECISION)-$(VARIANT)$(FAULT_SUFFIX)$(SLOW_SUFFIX)$(SUP_SUFFIX)
+OUT := $(BUILD)/$(MODEL)/$(TARGET)-$(PRECISION)-$(VARIANT)$(FAULT_SUFFIX)$(SLOW_SUFFIX)$(SUP_SUFFIX)
 ELF := $(OUT)/$(NAME).elf
 PREC_UPPER := $(shell echo $(PRECISION) | tr a-z A-Z)
 MODEL_UPPER := $(shell echo $(MODEL) | tr a-z A-Z)
@@ -185,6 +210,9 @@ PROD_SRC := $(FW_DIR)/src/main_prod.c $(FW_DIR)/src/hal_stub.c $(FW_DIR)/src/fau
 PIL_SRC := $(FW_DIR)/pil/main_pil.c $(FW_DIR)/pil/hal_pil.c $(FW_DIR)/pil/fault_pil.c \
            $(FW_DIR)/pil/semihost.c $(FW_DIR)/pil/pil_io.c $(FW_DIR)/pil/stack_probe.c \
            $(FW_DIR)/pil/fault_report.c
+ifeq ($(FW_SPEED),1)
+  PIL_SRC += $(FW_DIR)/pil/dyno_record.c
+endif
 # FAULT_TEST=3 takes the production fault reaction (record, zero torque, system reset)
 # and reads from an unmapped address, an object placed by the link like regs.h's
 ifeq ($(FAULT_TEST),3)
@@ -193,6 +221,16 @@ ifeq ($(FAULT_TEST),3)
 endif
 CTRL_SRC := $(GEN_DIR)/$(MODEL)_$(PRECISION).c $(GEN_DIR)/$(MODEL)_params_$(PRECISION).c \
             $(C_SRC)/dynogen_math.c
+# the safety supervisor, compiled like the controller; a healthy bench for the builds
+# without one (PIL, XCP)
+SUP_MODEL := dynogen_sup
+ifeq ($(SUPERVISOR),1)
+  SUP_SRC := $(GEN_DIR)/$(SUP_MODEL)_$(PRECISION).c $(GEN_DIR)/$(SUP_MODEL)_params_$(PRECISION).c
+  SUP_OBJ := $(OUT)/ctrl/$(SUP_MODEL)_$(PRECISION).o $(OUT)/ctrl/$(SUP_MODEL)_params_$(PRECISION).o
+  ifneq ($(VARIANT),production)
+    COMMON_SRC += $(FW_DIR)/src/bench_echo.c
+  endif
+endif
 
 # The XCP build: its own entry and HAL side, the slave, the UART driver, the production
 # fault reaction, and the vector table generated into the build folder. UART0 and the
@@ -220,10 +258,10 @@ ifeq ($(VARIANT),xcp)
 endif
 CTRL_OBJ := $(OUT)/ctrl/$(MODEL)_$(PRECISION).o $(OUT)/ctrl/$(MODEL)_params_$(PRECISION).o \
             $(OUT)/ctrl/dynogen_math.o
-OBJ := $(FW_OBJ) $(CTRL_OBJ)
+OBJ := $(FW_OBJ) $(CTRL_OBJ) $(SUP_OBJ)
 
 # Rebuild everything when the configuration (flags, source folders) changes.
-CONFIG_TEXT := $(MODEL) $(ROLE) $(STATUS) $(PERIOD_US) $(OVERRUN_TRIP) $(CC) $(CFLAGS) $(CTRL_CFLAGS) $(STARTUP_CFLAGS) $(LDFLAGS) $(LDLIBS) $(C_SRC) $(GEN_DIR)
+CONFIG_TEXT := $(MODEL) $(ROLE) $(STATUS) $(PERIOD_US) $(OVERRUN_TRIP) $(SUPERVISOR) $(CC) $(CFLAGS) $(CTRL_CFLAGS) $(STARTUP_CFLAGS) $(LDFLAGS) $(LDLIBS) $(C_SRC) $(GEN_DIR)
 ifeq ($(VARIANT),xcp)
   CONFIG_TEXT += $(XCP_ROWS) $(PYTHON)
 endif
@@ -246,7 +284,7 @@ model-header: $(MODEL_HEADER)
 	@echo "$(MODEL_HEADER)"
 
 check-sources:
-	@for f in $(CTRL_SRC) $(C_SRC)/dynogen_types.h $(GEN_DIR)/$(MODEL)_$(PRECISION).h; do \
+	@for f in $(CTRL_SRC) $(SUP_SRC) $(C_SRC)/dynogen_types.h $(GEN_DIR)/$(MODEL)_$(PRECISION).h; do \
 	  [ -f "$$f" ] || { echo "missing $$f: generate the controller C first (dynogen codegen --model NAME --out $(GEN_DIR))" >&2; exit 1; }; \
 	done
 
@@ -259,7 +297,8 @@ $(MODEL_HEADER): $(FW_DIR)/src/fw_model.h.in $(CONFIG_STAMP)
 	@mkdir -p $(dir $@)
 	sed -e 's/@MODEL@/$(MODEL)/g' -e 's/@MACRO@/$(MODEL_UPPER)/g' -e 's/@PREC@/$(PRECISION)/g' \
 	    -e 's/@PRECU@/$(PREC_UPPER)/g' -e 's/@SPEED@/$(FW_SPEED)/g' -e 's/@STATUS@/$(STATUS)/g' \
-	    -e 's/@PERIOD_US@/$(PERIOD_US)/g' -e 's/@OVERRUN_TRIP@/$(OVERRUN_TRIP)/g' $< > $@.tmp \
+	    -e 's/@PERIOD_US@/$(PERIOD_US)/g' -e 's/@OVERRUN_TRIP@/$(OVERRUN_TRIP)/g' \
+	    -e 's/@SUPERVISOR@/$(SUPERVISOR)/g' $< > $@.tmp \
 	  && mv $@.tmp $@
 
 $(OUT)/fw/src/startup.o: $(FW_DIR)/src/startup.c $(CONFIG_STAMP) $(MODEL_HEADER)

@@ -58,13 +58,16 @@ def test_every_speed_controller_builds(name, variant):
     prefixes = {m.c_prefix for m in registry.models()}
     for fn in ("step", "init", "in_from_values", "default_params"):
         assert f"{model.c_prefix}_{fn}_f32" in syms, fn
-    for other in prefixes - {model.c_prefix}:
+    # the safety supervisor runs after every speed controller (firmware_stub/README.md)
+    supervisor = registry.get("supervisor").c_prefix
+    for other in prefixes - {model.c_prefix, supervisor}:
         assert not [s for s in syms if s.startswith(other + "_")], other
     calls = _disassembly(b.elf)
     tick = calls[calls.index("<control_loop_tick>:"):]
     tick = tick[:tick.index("\n\n")]
     assert f"<{model.c_prefix}_step_f32>" in tick
     assert f"<{model.c_prefix}_in_from_values_f32>" in tick
+    assert f"<{supervisor}_step_f32>" in tick
 
 
 @pytest.mark.parametrize("target,precision", CONFIGS)

@@ -48,8 +48,13 @@ COMMON = ["src/startup.c", "src/cpu.c", "src/control_loop.c", "src/hal_systick.c
 VARIANTS = {
     "production": COMMON + ["src/main_prod.c", "src/hal_stub.c", "src/fault_prod.c"],
     "pil": COMMON + ["pil/main_pil.c", "pil/hal_pil.c", "pil/fault_pil.c", "pil/semihost.c",
-                     "pil/pil_io.c", "pil/stack_probe.c", "pil/fault_report.c"],
+                     "pil/pil_io.c", "pil/stack_probe.c", "pil/fault_report.c",
+                     "pil/dyno_record.c", "src/bench_echo.c"],
 }
+
+
+#: linked for speed controllers only (the dyno command and the supervisor's bench)
+SPEED_CONTROLLER_ONLY = ("pil/dyno_record.c", "src/bench_echo.c")
 
 
 def deviations() -> dict[tuple[str, str], str]:
@@ -107,7 +112,8 @@ def run(variant: str, precision: str, gen_dir: Path, c_src: Path, work: Path,
            "--suppress=missingIncludeSystem", "--suppress=unusedFunction", "--quiet",
            "--template={file}|{line}|{id}|{severity}|{message}", "-D__GNUC__", *defs,
            f"-I{include}", f"-I{FW / 'src'}", f"-I{FW / 'pil'}", f"-I{c_src}", f"-I{gen_dir}",
-           *[str(FW / s) for s in VARIANTS[variant]]]
+           *[str(FW / s) for s in VARIANTS[variant]
+             if (make_vars or {}).get("ROLE") != "model" or s not in SPEED_CONTROLLER_ONLY]]
     proc = subprocess.run(cmd, capture_output=True, text=True, cwd=work)
     findings = []
     for line in (proc.stdout + proc.stderr).splitlines():

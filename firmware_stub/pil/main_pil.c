@@ -27,6 +27,9 @@
 
 #include "control_loop.h"
 #include "cpu.h"
+#if FW_CTRL_SPEED_CONTROLLER
+#include "dyno_record.h"
+#endif
 #include "fault_report.h"
 #include "hal.h"
 #include "pil.h"
@@ -59,6 +62,9 @@ static uint32_t pil_sequence_len[PIL_MAX_SEQUENCES];
 static uint8_t pil_trailer[12u + (PIL_N_METRICS * (PIL_METRIC_NAME_BYTES + 4u))];
 static fw_ctrl_t pil_probe_instance;
 static pil_figures_t pil_figures;
+#if FW_CTRL_SPEED_CONTROLLER
+static int32_t pil_dyno_file = SH_INVALID_HANDLE;
+#endif
 
 static bool magic_ok(const uint8_t *bytes, const char *magic);
 static void put_magic(uint8_t *dst, const char *magic);
@@ -71,6 +77,9 @@ static uint32_t run_sequences(int32_t vin, int32_t vout, const pil_vec_header_t 
 static uint32_t put_metric(uint32_t pos, uint32_t *name_pos, uint32_t value);
 static uint32_t write_trailer(int32_t file);
 static uint32_t open_files(int32_t *vin, int32_t *vout, pil_vec_header_t *header);
+#if FW_CTRL_SPEED_CONTROLLER
+static uint32_t open_dyno_file(uint32_t n_steps);
+#endif
 static uint32_t pil_run(void);
 
 static bool magic_ok(const uint8_t *bytes, const char *magic)
@@ -204,6 +213,9 @@ static uint32_t run_chunk(uint32_t n)
     uint32_t status = PIL_EXIT_OK;
     pil_stack_paint();
     pil_hal_arm(n);
+#if FW_CTRL_SPEED_CONTROLLER
+    pil_dyno_arm();
+#endif
     if (control_loop_start() != HAL_OK)
     {
         status = PIL_EXIT_TIMER;
@@ -285,6 +297,13 @@ static uint32_t run_sequences(int32_t vin, int32_t vout, const pil_vec_header_t 
                 {
                     status = PIL_EXIT_RESULTS;
                 }
+#if FW_CTRL_SPEED_CONTROLLER
+                else if (sh_write(pil_dyno_file, pil_dyno_buffer(), n * pil_dyno_record_bytes())
+                         != (n * pil_dyno_record_bytes()))
+                {
+                    status = PIL_EXIT_RESULTS;
+                }
+#endif
                 else
                 {
                     remaining -= n;
@@ -402,12 +421,44 @@ static uint32_t open_files(int32_t *vin, int32_t *vout, pil_vec_header_t *header
     return status;
 }
 
+#if FW_CTRL_SPEED_CONTROLLER
+/* the file of the dyno commands (dyno_record.h) */
+static uint32_t open_dyno_file(uint32_t n_steps)
+{
+    static uint8_t dyno_header[PIL_DYNO_HEADER_BYTES];
+    uint32_t status = PIL_EXIT_OK;
+    pil_dyno_file = sh_open("dyno.dgd", SH_MODE_WRITE_BINARY);
+    pil_dyno_header(dyno_header, n_steps);
+    if ((pil_dyno_file == SH_INVALID_HANDLE)
+        || (sh_write(pil_dyno_file, dyno_header, PIL_DYNO_HEADER_BYTES) != PIL_DYNO_HEADER_BYTES))
+    {
+        sh_write0("dynogen-fw: cannot write dyno.dgd\n");
+        status = PIL_EXIT_RESULTS;
+    }
+    else
+    {
+        /* header written */
+    }
+    return status;
+}
+#endif
+
 static uint32_t pil_run(void)
 {
     pil_vec_header_t header = { 0u, 0u, 0u };
     int32_t vin;
     int32_t vout;
     uint32_t status = open_files(&vin, &vout, &header);
+#if FW_CTRL_SPEED_CONTROLLER
+    if (status == PIL_EXIT_OK)
+    {
+        status = open_dyno_file(header.n_steps);
+    }
+    else
+    {
+        /* error already set */
+    }
+#endif
     if (status == PIL_EXIT_OK)
     {
         status = run_sequences(vin, vout, &header);
@@ -424,6 +475,16 @@ static uint32_t pil_run(void)
     {
         /* error already set */
     }
+#if FW_CTRL_SPEED_CONTROLLER
+    if (pil_dyno_file != SH_INVALID_HANDLE)
+    {
+        (void)sh_close(pil_dyno_file);
+    }
+    else
+    {
+        /* nothing to close */
+    }
+#endif
     if (vout != SH_INVALID_HANDLE)
     {
         (void)sh_close(vout);

@@ -13,6 +13,13 @@
  * expiry means this tick's outputs leave after the next period began. A run of
  * CONTROL_OVERRUN_TRIP such ticks latches the safe state (control_loop.h).
  *
+ * With the supervisor (FW_SUPERVISOR, speed controllers), the tick steps it after the
+ * controller: the controller's inputs and outputs, the bench's further signals
+ * (hal_bench_read) in, the torque command to the dyno out. The controller's outputs
+ * still go to hal_outputs_write (status word, PIL record); the dyno gets the
+ * supervisor's command (hal_dyno_torque_write), or zero once the overrun safe state is
+ * latched, which takes precedence.
+ *
  * The PIL build can slow the step down (FW_SLOW_LOOPS > 0: a busy loop after the
  * step, on the ticks FW_SLOW_FROM, FW_SLOW_RUN select; firmware_stub/Makefile), to
  * show the detection and the safe state under the emulator.
@@ -41,6 +48,12 @@
 
 static fw_ctrl_t control_instance;
 static control_loop_timing_t control_timing;
+#if FW_SUPERVISOR
+static fw_sup_t control_supervisor;
+static fw_sup_in_t control_sup_in;       /* the supervisor's last sample */
+static fw_sup_out_t control_sup_out;
+static fw_real_t control_supervise(const fw_ctrl_in_t *in, const fw_ctrl_out_t *out);
+#endif
 
 static fw_real_t control_period_us(void);
 static uint32_t control_saturating_inc(uint32_t n);
@@ -159,9 +172,39 @@ static void control_slow_down(uint32_t tick)
 }
 #endif
 
+#if FW_SUPERVISOR
+/* one supervisor sample after the controller's; returns the torque for the dyno */
+static fw_real_t control_supervise(const fw_ctrl_in_t *in, const fw_ctrl_out_t *out)
+{
+    hal_bench_t bench;
+    hal_bench_read(&bench);
+    control_sup_in.omega_ref = in->omega_ref;
+    control_sup_in.ref_time = bench.ref_time;
+    control_sup_in.omega_meas = in->omega_meas;
+    control_sup_in.ctrl_torque = out->torque_cmd;
+    control_sup_in.ctrl_status = (fw_real_t)out->status;
+    control_sup_in.t_dyno = bench.t_dyno;
+    control_sup_in.t_shaft = bench.t_shaft;
+    control_sup_in.t_dm = bench.t_dm;
+    control_sup_in.enable = in->enable;
+    /* after a tick that overran, this one starts late and a period may be lost */
+#if defined(FW_PRECISION_F32)
+    control_sup_in.periods = (control_timing.consecutive > 0u) ? 2.0f : 1.0f;
+#else
+    control_sup_in.periods = (control_timing.consecutive > 0u) ? 2.0 : 1.0;
+#endif
+    control_sup_in.reset = bench.reset;
+    fw_sup_step(&control_supervisor, &control_sup_in, &control_sup_out);
+    return control_sup_out.torque_cmd;
+}
+#endif
+
 void control_loop_init(void)
 {
     fw_ctrl_init(&control_instance, &FW_CTRL_DEFAULT_PARAMS);
+#if FW_SUPERVISOR
+    fw_sup_init(&control_supervisor, &FW_SUP_DEFAULT_PARAMS);
+#endif
     control_timing.ticks = 0u;
     control_timing.overruns = 0u;
     control_timing.consecutive = 0u;
@@ -174,6 +217,9 @@ void control_loop_init(void)
 void control_loop_reset(void)
 {
     fw_ctrl_reset(&control_instance);
+#if FW_SUPERVISOR
+    fw_sup_reset(&control_supervisor);
+#endif
 }
 
 void control_loop_fault_clear(void)
@@ -202,6 +248,23 @@ const control_loop_timing_t *control_loop_timing(void)
     return &control_timing;
 }
 
+#if FW_SUPERVISOR
+const fw_sup_t *control_loop_supervisor(void)
+{
+    return &control_supervisor;
+}
+
+const fw_sup_in_t *control_loop_supervisor_in(void)
+{
+    return &control_sup_in;
+}
+
+const fw_sup_out_t *control_loop_supervisor_out(void)
+{
+    return &control_sup_out;
+}
+#endif
+
 int32_t control_loop_start(void)
 {
     int32_t status;
@@ -228,6 +291,9 @@ void control_loop_tick(void)
     fw_real_t values[FW_CTRL_N_IN];
     fw_ctrl_in_t in;
     fw_ctrl_out_t out;
+#if FW_CTRL_SPEED_CONTROLLER
+    fw_real_t torque;
+#endif
 
     /* the inputs from the model link, in declaration order; a speed controller's
        measured speed from the sensor */
@@ -237,6 +303,11 @@ void control_loop_tick(void)
     in.omega_meas = hal_speed_sensor_read();
 #endif
     fw_ctrl_step(&control_instance, &in, &out);
+#if FW_SUPERVISOR
+    torque = control_supervise(&in, &out);
+#elif FW_CTRL_SPEED_CONTROLLER
+    torque = out.torque_cmd;
+#endif
 #if FW_SLOW_LOOPS > 0u
     control_slow_down(control_timing.ticks);
 #endif
@@ -246,15 +317,16 @@ void control_loop_tick(void)
     {
         /* safe state: zero torque, the dyno free-wheels */
 #if defined(FW_PRECISION_F32)
-        out.torque_cmd = 0.0f;
+        torque = 0.0f;
 #else
-        out.torque_cmd = 0.0;
+        torque = 0.0;
 #endif
     }
     else
     {
-        /* the controller's torque */
+        /* the supervisor's (or without it the controller's) torque */
     }
+    hal_dyno_torque_write(torque);
 #endif
     hal_outputs_write(&out);
 }

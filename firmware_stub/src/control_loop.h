@@ -9,6 +9,9 @@
 #include <stdint.h>
 
 #include "fw_ctrl.h"
+#if FW_SUPERVISOR
+#include "fw_sup.h"
+#endif
 
 /** Consecutive overrun control periods that put the loop into its safe state:
  *  the configuration's controller.overrun_trip_count (fw_model.h, from the build). */
@@ -45,8 +48,8 @@ typedef struct
 /** Initialise the controller instance from the default (bench configuration) parameters. */
 void control_loop_init(void);
 
-/** Reset the controller state (parameters kept); call only while the loop is stopped.
- *  A latched safe state stays latched. */
+/** Reset the controller's and the supervisor's state (parameters kept); call only while
+ *  the loop is stopped. The overrun safe state stays latched. */
 void control_loop_reset(void);
 
 /** Release the safe state: fault code cleared, the run of overruns forgotten, the
@@ -79,5 +82,14 @@ void control_loop_tick(void);
 
 /** @return the controller instance (read-only; for the PIL recorder) */
 const fw_ctrl_t *control_loop_instance(void);
+
+#if FW_SUPERVISOR
+/** @return the supervisor instance (read-only) */
+const fw_sup_t *control_loop_supervisor(void);
+/** @return the supervisor's inputs of the last tick (read-only; for the PIL recorder) */
+const fw_sup_in_t *control_loop_supervisor_in(void);
+/** @return the supervisor's outputs of the last tick (read-only; for the PIL recorder) */
+const fw_sup_out_t *control_loop_supervisor_out(void);
+#endif
 
 #endif /* FW_CONTROL_LOOP_H */

@@ -48,12 +48,40 @@ fw_real_t hal_speed_sensor_read(void);
 void hal_model_link_read(fw_real_t values[FW_CTRL_N_IN]);
 
 /**
- * @brief Send the outputs of this sample: a speed controller's torque_cmd to the dyno
- *        inverter and its status word to the bench supervisor (the PIL build records
- *        every output and the state instead).
+ * @brief Send the controller's outputs of this sample: its status word to the bench
+ *        host (the PIL build records every output and the state; the torque that goes
+ *        to the dyno is hal_dyno_torque_write()'s).
  * @param[in] out controller output of this sample
  */
 void hal_outputs_write(const fw_ctrl_out_t *out);
+
+#if FW_CTRL_SPEED_CONTROLLER
+/**
+ * @brief Send the torque command of this sample to the dyno inverter: the supervisor's
+ *        (the controller's without it), zero in the overrun safe state. Called by the
+ *        tick before hal_outputs_write().
+ * @param[in] torque_cmd N*m, positive = motoring
+ */
+void hal_dyno_torque_write(fw_real_t torque_cmd);
+#endif
+
+#if FW_SUPERVISOR
+/** The bench signals the supervisor checks besides the controller's own. */
+typedef struct
+{
+    fw_real_t ref_time;   /**< the real-time model's timestamp of the reference, s */
+    fw_real_t t_dyno;     /**< dyno torque estimated by the inverter, N*m */
+    fw_real_t t_shaft;    /**< shaft torque (torque flange), N*m */
+    fw_real_t t_dm;       /**< DM torque of the device under test, N*m */
+    fw_real_t reset;      /**< 1: the operator releases the supervisor's latch */
+} hal_bench_t;
+
+/**
+ * @brief Read this sample's bench signals for the supervisor.
+ * @param[out] bench the signals
+ */
+void hal_bench_read(hal_bench_t *bench);
+#endif
 
 /** Command zero torque at once (fault reaction; the PIL build stops the timer). */
 void hal_torque_safe(void);

@@ -12,6 +12,7 @@
 #include <stdint.h>
 #include <string.h>
 
+#include "bench_echo.h"
 #include "hal.h"
 #include "xcp.h"
 #include "xcp_hal.h"
@@ -26,6 +27,7 @@
 fw_ctrl_in_t xcp_hal_inputs;
 fw_ctrl_out_t xcp_hal_outputs;
 volatile uint32_t xcp_hal_steps;
+fw_real_t xcp_hal_dyno_torque;
 
 static uint32_t xcp_hal_row;             /* row of the next step */
 
@@ -33,6 +35,7 @@ void hal_init(void)
 {
     xcp_hal_row = 0u;
     xcp_hal_steps = 0u;
+    xcp_hal_dyno_torque = HAL_ZERO;
     (void)memset(&xcp_hal_inputs, 0, sizeof(xcp_hal_inputs));
     (void)memset(&xcp_hal_outputs, 0, sizeof(xcp_hal_outputs));
 }
@@ -69,7 +72,23 @@ void hal_outputs_write(const fw_ctrl_out_t *out)
     xcp_slave_event(XCP_EVENT_CONTROL_STEP);
 }
 
+void hal_dyno_torque_write(fw_real_t torque_cmd)
+{
+    xcp_hal_dyno_torque = torque_cmd;
+#if FW_SUPERVISOR
+    bench_echo_command(torque_cmd);
+#endif
+}
+
+#if FW_SUPERVISOR
+void hal_bench_read(hal_bench_t *bench)
+{
+    bench_echo_read(bench);
+}
+#endif
+
 void hal_torque_safe(void)
 {
     xcp_hal_outputs.torque_cmd = HAL_ZERO;
+    xcp_hal_dyno_torque = HAL_ZERO;
 }

@@ -18,5 +18,7 @@ extern fw_ctrl_in_t xcp_hal_inputs;
 extern fw_ctrl_out_t xcp_hal_outputs;
 /** Control steps run since reset (the step whose outputs xcp_hal_outputs holds). */
 extern volatile uint32_t xcp_hal_steps;
+/** The torque command sent to the dyno in the last step (the supervisor's, N*m). */
+extern fw_real_t xcp_hal_dyno_torque;
 
 #endif /* FW_XCP_HAL_H */
