@@ -157,3 +157,14 @@ def test_simulate_records_the_merged_configuration_and_its_hash(tmp_path):
     assert cfg.controller.kp_max == 40.0 and cfg.controller.kp_initial == 4.0
     assert rec["sha256"] == hashlib.sha256(load_config(part, ["controller.kp_initial=4"])
                                            .source_text.encode()).hexdigest()
+
+
+def test_pil_notes_c_generated_from_another_configuration(tmp_path, capsys):
+    from dynogen.commands import configuration, pil
+    cfg = load_config(None, ["controller.kp_initial=4"])
+    sha = configuration.sha256(cfg)
+    (tmp_path / "manifest.json").write_text(json.dumps({"config_sha256": sha}))
+    pil._warn_other_config(tmp_path, sha)
+    assert capsys.readouterr().err == ""
+    pil._warn_other_config(tmp_path, configuration.sha256(load_config()))
+    assert "was generated from another configuration" in capsys.readouterr().err

@@ -128,6 +128,22 @@ def _vectors_problem(vs, model) -> str | None:
     return None
 
 
+def _warn_other_config(c_dir, sha256: str) -> None:
+    """Say so when the C was generated from another configuration than the reference's
+    (its manifest's config_sha256): its parameters then differ from the reference's."""
+    from ..verify.pil import default_c_dirs
+    manifest = Path(c_dir or default_c_dirs()[1]) / "manifest.json"
+    try:
+        generated_from = json.loads(manifest.read_text()).get("config_sha256")
+    except (OSError, ValueError, AttributeError):
+        return
+    if generated_from and generated_from != sha256:
+        print(f"dynogen pil: note: the C in {manifest.parent} was generated from another "
+              f"configuration (sha256 {generated_from[:12]}..., this run's {sha256[:12]}...): "
+              "regenerate it with `dynogen codegen` and the same --config/--set, or the "
+              "parameters differ from the reference's", file=sys.stderr)
+
+
 def _record_config(path: Path, record: dict) -> None:
     """Add the configuration's record to a run's pil.json (written by run_pil)."""
     if path.is_file():
@@ -180,6 +196,7 @@ def run(args: argparse.Namespace) -> int:
         if problem:
             print(f"dynogen pil: --vectors {args.vectors}: {problem}", file=sys.stderr)
             return 2
+    _warn_other_config(args.c_dir, config_record["sha256"])
     single = len(runs) == 1
     reports = []
     try:
