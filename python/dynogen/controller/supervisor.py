@@ -45,7 +45,7 @@ import sys
 from ..model import Model, StatusBit
 from ..signals import Signal
 from . import input_guard
-from .input_guard import STATUS_INPUT_FAULT
+from .input_guard import STATUS_INPUT_FAULT, status_word
 
 #: |x| below this is a finite number (a NaN or an infinity fails the comparison); far
 #: above any physical value of the bench, and finite in binary32 too
@@ -286,9 +286,8 @@ def step(state: dict, inputs: dict, p: dict, ops) -> tuple[dict, dict]:
     safe = ops.logic_and(tripped, torque_out == zero)
     t_max = p["torque_max"]
     sent = ops.fmin(ops.fmax(torque_out, -t_max), t_max)      # what the dyno loop follows
-    fault = latches["f_overspeed"] * c(float(FAULTS[0][2]))
-    for latch, _n, value, _t, _d in FAULTS[1:]:
-        fault = fault + latches[latch] * c(float(value))
+    fault = status_word([(latches[latch] > c(0.5), value) for latch, _n, value, _t, _d in FAULTS],
+                        ops)
 
     new_state = {
         "primed": one,
