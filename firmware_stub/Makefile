@@ -29,7 +29,8 @@
 # FAULT_TEST 0 | 1 (PIL: undefined instruction at start) | 2 (PIL: hangs)
 #           | 3 (PIL: a load from an unmapped address, FAULT_ADDRESS, with the production
 #           fault reaction: the fault record, a system reset, the record reported at the
-#           next boot)
+#           next boot) | 4 (PIL: the same fault on the first boot; the second plays the
+#           vectors, the loop latched in its safe state after the fault)
 # OVERRUN_TRIP consecutive overrun control periods that latch the safe state; default:
 #           the configuration's controller.overrun_trip_count (read with PYTHON)
 # SLOW_LOOPS PIL: busy-loop iterations after the step (0, default: none), on the ticks
@@ -215,7 +216,7 @@ ifeq ($(FW_SPEED),1)
 endif
 # FAULT_TEST=3 takes the production fault reaction (record, zero torque, system reset)
 # and reads from an unmapped address, an object placed by the link like regs.h's
-ifeq ($(FAULT_TEST),3)
+ifneq ($(filter $(FAULT_TEST),3 4),)
   PIL_SRC := $(subst $(FW_DIR)/pil/fault_pil.c,$(FW_DIR)/src/fault_prod.c,$(PIL_SRC))
   LDFLAGS_FAULT := -Wl,--defsym=fw_test_unmapped=$(FAULT_ADDRESS)
 endif

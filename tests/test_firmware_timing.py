@@ -51,6 +51,7 @@ SLOW_FROM = 20
 STEPS = 200
 NO_TICK = 0xFFFFFFFF
 FAULT_OVERRUN = 1
+FAULT_RESET = 2
 
 
 #: the encoder glitch of the supervisor's trip run: one sample off by this (rad/s) at
@@ -309,3 +310,27 @@ def test_bus_fault_is_recorded_across_the_reset(tmp_path, builds, target):
     assert insn and insn.group(1).startswith("ldr"), dis
     assert rec["xpsr"] & XPSR_THUMB and rec["xpsr"] & 0x1FF == 0     # thread mode, Thumb
     assert rec["exc_return"] in (0xFFFFFFF9, 0xFFFFFFE9)   # thread mode on the main stack
+
+
+def test_after_a_fault_reset_the_loop_starts_in_the_safe_state(tmp_path, builds):
+    """Fault build 4: the first boot takes the bus fault (record, production reaction,
+    system reset); the second finds the record, reports it and plays the vectors with
+    the loop latched in its safe state from its first tick (fault code 2, as the
+    production entry does after a fault reset): the dyno gets zero throughout, while the
+    controller runs and its outputs stay the reference's."""
+    build = build_image("cortex-m4f", "f32", "pil", builds, gen_dir=GEN_DIR, model=MODEL,
+                        fault_test=4)
+    write_vectors(tmp_path / "vectors.dgv", vectors(), "f32")
+    run = run_qemu("mps2-an386", build.elf, tmp_path, timeout=60, icount_shift=SHIFT,
+                   reboot=True)
+    assert not run.timed_out and run.returncode == 0, run.console
+    assert len(_RECORD.findall(run.console)) == 1, run.console
+    res = read_firmware_results(tmp_path / "results.dgr", MODEL, MODEL.params_from_config(CFG))
+    dyno = read_dyno(tmp_path / "dyno.dgd")
+    m = res.metrics
+    assert m["fault_code"] == FAULT_RESET and m["trip_tick"] == 0 and m["overruns"] == 0
+    assert np.all(dyno["fault_code"] == FAULT_RESET) and np.all(dyno["torque"] == 0.0)
+    ref = reference("f32")
+    assert np.all(ref.outputs["torque_cmd"] != 0.0)
+    for (name, got), (_, want) in zip(res.signals(), ref.signals()):
+        assert same_bits(got, want), name

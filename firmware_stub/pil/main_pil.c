@@ -504,7 +504,7 @@ static uint32_t pil_run(void)
     return status;
 }
 
-#if FW_FAULT_TEST == 3
+#if (FW_FAULT_TEST == 3) || (FW_FAULT_TEST == 4)
 /* an address no device decodes (the build's FAULT_ADDRESS, placed by the link) */
 extern volatile uint32_t fw_test_unmapped;
 static volatile uint32_t pil_fault_sink;
@@ -534,6 +534,17 @@ int main(void)
     /* a fault before the last reset: reported, and the loop starts in its safe state as
        in production (main_prod.c) */
     const bool after_fault = pil_fault_record_report();
+#if FW_FAULT_TEST == 4
+    /* deliberate bus fault on the first boot; the second plays the vectors after it */
+    if (!after_fault)
+    {
+        pil_fault_bus_read();
+    }
+    else
+    {
+        /* booted after the fault: the run below, in the safe state */
+    }
+#endif
 #endif
     hal_init();
     control_loop_init();
