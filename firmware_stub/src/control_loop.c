@@ -5,7 +5,7 @@
  * The controller instance is owned by this file. It is written by the control
  * timer interrupt only (control_loop_tick) while the timer runs, and by
  * control_loop_init/reset only while it is stopped, so no locking is needed. The same
- * holds for the timing supervision (control_timing).
+ * holds for the supervisor's instance and the timing supervision (control_timing).
  *
  * Overrun detection: the SysTick exception cannot preempt its own handler, so when the
  * timer expires again while a tick runs, that expiry stays pending. The tick tests it
@@ -37,7 +37,6 @@
 #define FW_REAL_HALF (0.5)
 #define FW_REAL_PERIOD_MAX_US (500000.0)
 #endif
-
 
 /** Counters saturate here. */
 #define CONTROL_COUNT_MAX (0xFFFFFFFFu)
