@@ -93,6 +93,22 @@ def test_generated_pi_step_has_no_undefined_behaviour(tmp_path):
     assert summary["ub_alarms"] == 0 and summary["completed"]
 
 
+def test_generated_snpi_rbf_exp_needs_no_argument(tmp_path):
+    """The SNPI-RBF's Gaussians (25) call the clamp-free 2^k (a float-to-integer
+    conversion and a table index) after exp_neg's select maps any argument, NaN
+    included, into [0, 50]: Eva must see through that select (inlined selects, the
+    equality domain) and report nothing, while every state element is any finite value."""
+    model = registry.get("snpi-rbf")
+    params = model.params_from_config(load_config())
+    source = (GENERATED / model_files(model, "f32")[1]).read_text()
+    assert "dynogen_pow2i_nonpos_inline_f32(" in source
+    run = prove.run_one(Layout.of(model, params), "f32", params, "accepted", "ub",
+                        find_sources(), tmp_path)
+    assert run.completed
+    assert run.alarms == []
+    assert "out.torque_cmd" not in run.not_finite
+
+
 def test_fault_put_into_a_generated_step_is_found(tmp_path):
     """The status word's flags summed with the SATURATED flag replaced by the largest
     uint32: with ADHESION_LIMITED also set (both are, when the adhesion limit clamps) the

@@ -21,6 +21,10 @@ How the step is analysed (`eva_command`):
 - `-warn-special-float none` lets NaN and infinities flow as values (the "special"
   domain, to prove the step free of undefined behaviour on them); `non-finite` makes
   every operation that may produce one an alarm (the "finite" domain).
+- dynogen_math.h's square roots are GCC's `__builtin_sqrt`/`__builtin_sqrtf` (the
+  correctly rounded instruction); Frama-C knows neither, and would treat the result as
+  any value. They are analysed as C99's `sqrt`/`sqrtf` (`SQRT_AS_LIBC`: the same
+  correctly rounded IEEE operation), which Frama-C's libc specifies and Eva computes.
 - unsigned overflow and signed/unsigned downcasts are alarms too (not undefined
   behaviour in C, but a wrapped status word or index would be a defect).
 """
@@ -48,6 +52,8 @@ FLOAT_KINDS = ("is_nan_or_infinite", "is_nan")
 #: behaviour only), or an alarm wherever a NaN may be produced (the generated parameters
 #: hold infinities on purpose, e.g. an unused table end, so "non-finite" cannot be used)
 MODES = {"ub": "none", "nan": "nan"}
+#: preprocessor arguments that make the builtin square roots the libc's (see above)
+SQRT_AS_LIBC = ("-include", "math.h", "-D__builtin_sqrt=sqrt", "-D__builtin_sqrtf=sqrtf")
 SLEVEL = 20
 SUBDIVIDE = 10
 
@@ -109,7 +115,7 @@ def version() -> str:
 
 def eva_command(files: Sequence[Path], include: Sequence[Path], special_float: str,
                 inline: Sequence[str], csv_path: Path) -> list[str]:
-    cpp = " ".join([f"-I{p}" for p in include] + ["-Dconst="])
+    cpp = " ".join([f"-I{p}" for p in include] + ["-Dconst="] + list(SQRT_AS_LIBC))
     return [frama_c(), "-machdep", "x86_64", f"-cpp-extra-args={cpp}",
             *[str(f) for f in files],
             "-inline-calls", ",".join(inline),

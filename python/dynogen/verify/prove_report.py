@@ -38,7 +38,10 @@ def markdown(doc: dict) -> str:
         "input rejected (finite out of range, NaN, +Inf, -Inf) and the others anything. "
         "UB: undefined-behaviour alarms of those runs (NaN and infinities flow as values). "
         "NaN: alarms where a NaN may be produced (accepted inputs), raw and not covered by "
-        "an argument (after).", "",
+        "an argument (after). Not proven finite: outputs and next-state elements Eva does "
+        "not show finite after the step (an over-approximation: in a rejected domain the "
+        "other inputs are merged into one abstract value, so what the step computes from "
+        "its guarded inputs is bounded less tightly than it is).", "",
         "| model | precision | UB alarms | NaN raw | NaN after | not proven finite (accepted inputs) | Eva s |",
         "|---|---|---:|---:|---:|---|---:|",
     ]
@@ -59,8 +62,9 @@ def markdown(doc: dict) -> str:
                   "| run | domain | s | alarms | not proven finite |", "|---|---|---:|---|---|"]
         for run in r["runs"]:
             nf = run["not_finite"]
+            shown = ", ".join(nf[:4]) + (f" and {len(nf) - 4} more" if len(nf) > 4 else "")
             lines.append(f"| {run['mode']} | {run['domain']} | {run['seconds']:.1f} | "
-                         f"{_kinds(run['alarms'])} | {len(nf)} |")
+                         f"{_kinds(run['alarms'])} | {shown or 'none'} |")
         listed = r["ub_alarm_list"] + [a for a in r["nan_alarm_list"] if a["argument"] is None]
         if listed:
             lines += ["", "Alarms not covered by an argument:", ""]
