@@ -55,8 +55,8 @@ def test_every_select_is_taken_both_ways(name, precision):
     assert len(cov.selects) > (30 if name == DEFAULT.name else 2)
     # every run of the campaign is itself bit-identical to the reference
     assert cov.runs_equal, cov.runs
-    if name == DEFAULT.name:
-        assert len(cov.runs) == 4          # the configured parameters and three stress sets
+    if name == DEFAULT.name:               # the configured parameters, three stress sets and
+        assert len(cov.runs) == 4 + len(DEFAULT.coverage_params(CFG))   # the model's own
     # no select is dead either: even the strict gate, which accepts no exemption, passes
     assert cov.infeasible() == []
     strict = coverage.Coverage(cov.precision, cov.decisions, cov.steps, cov.file, cov.runs, strict=True)

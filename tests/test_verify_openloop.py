@@ -80,7 +80,7 @@ def test_vector_set_is_bit_identical(name, precision):
     assert len(ol.comparison.signals) == n_signals
     assert all(s.values == vs.n_steps for s in ol.comparison.signals)
     if name == DEFAULT.name:
-        assert vs.n_steps > 14000 and n_signals == 73
+        assert vs.n_steps > 14000 and n_signals == 74   # 7 outputs, 67 state elements
 
 
 @pytest.mark.parametrize("name, precision", PAIRS)

@@ -59,7 +59,9 @@ def hold_condition(ssa: SSA, ins, outs) -> tuple[int, int, int] | None:
     """The condition under which the function updates its state, if it has one.
 
     A next-state element of the form `c ? new : old`, `old` the same element of the
-    input state (how `ops.where_tree(run, new, s)` holds the state), votes for `c`; the
+    input state (how `ops.where_tree(run, new, s)` holds the state), or
+    `c ? new : (d ? other : old)` with c = d && h (a reset under d when h fails),
+    votes for `c`; the
     condition with the most votes (at least two) is returned with the indices of the
     state input and output, as (node id, input index, output index), else None.
     """
@@ -75,6 +77,14 @@ def hold_condition(ssa: SSA, ins, outs) -> tuple[int, int, int] | None:
         node = ssa.nodes[ssa.outputs[(so, e)]]
         if node.op == "select" and node.kind == "real":
             c, _new, old = node.args
+            # `c ? new : (d ? other : old)` with c = d && h votes for c too: the state is
+            # reset under d when h fails (the SNPI-RBF's health reset); the false branch
+            # stores the inner select
+            cn = ssa.nodes[c]
+            conjuncts = cn.args if cn.op == "logic" and cn.sym == "&&" else ()
+            inner = ssa.nodes[old]
+            if inner.op == "select" and inner.kind == "real" and inner.args[0] in conjuncts:
+                old = inner.args[2]
             if ssa.nodes[old].op == "input" and ssa.nodes[old].ref == (si, e):
                 votes[c] += 1
     if not votes:

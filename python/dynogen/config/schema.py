@@ -115,8 +115,7 @@ class Controller:
     # network is reset to Table III's values; finite (an infinite bound would pass an inf)
     health_ki_max: float = spec("N*m/rad", 0.0, 1e15, lo_open=True)
     health_xi_max: float = spec("rad", 0.0, 1e15, lo_open=True)
-    health_rbf_input_max: float = spec("1", 0.0, 1e15, lo_open=True)
-    health_weight_max: float = spec("1", 0.0, 1e15, lo_open=True)
+    health_rbf_error_max: float = spec("1", 0.0, 1e15, lo_open=True)
     health_width_max: float = spec("1", 0.0, 1e15, lo_open=True)
     health_centre_max: float = spec("1", 0.0, 1e15, lo_open=True)
 

@@ -18,6 +18,7 @@ STATUS_SATURATED = 2
 STATUS_ADHESION_LIMITED = 4
 STATUS_INPUT_FAULT = 8
 STATUS_DISABLED = 16
+STATUS_STATE_RESET = 32
 
 STATUS_BITS = (
     StatusBit("TUNING_LOCKED", STATUS_TUNING_LOCKED, "|e| > lock_error: gains inherited, not tuned"),
@@ -25,6 +26,9 @@ STATUS_BITS = (
     StatusBit("ADHESION_LIMITED", STATUS_ADHESION_LIMITED, "clamped by the maximum-adhesion limit (32)"),
     StatusBit("INPUT_FAULT", STATUS_INPUT_FAULT, "an input is NaN, infinite or out of range: zero torque, state held"),
     StatusBit("DISABLED", STATUS_DISABLED, "enable is 0: zero torque, state held"),
+    StatusBit("STATE_RESET", STATUS_STATE_RESET, "the updated state was non-finite or out of "
+              "its declared bounds: reset to its initial values, zero torque (SNPI-RBF; "
+              "never set by a controller without such a check)"),
 )
 #: macro prefix of the status flags, shared by every speed controller (same meanings)
 STATUS_PREFIX = "DYNOGEN_STATUS"

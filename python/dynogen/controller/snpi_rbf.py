@@ -13,7 +13,20 @@ One control sample k:
   3. single-neuron tuning of Kp, Ki (24) unless |e| > lock_error (gains inherited),
      then clamped to kp <= kp_max, ki in [ki_min, ki_max];
   4. PI output u = Kp e + Ki xc_i (23), (24), clamped to the dyno limit and to the
-     adhesion band (32); conditional integration (no integration into saturation).
+     adhesion band (32); conditional integration (no integration into saturation);
+  5. state health (`health_index`): every updated state is stored with its health
+     index H, the sum of the squared shares of five quantities in their bounds
+     (config `health_*_max`; and 0.01 (Kp / kp_max)^2): Ki and xc_i as updated, and,
+     of the network the sample
+     learnt from, the RBF error y - ym of (26), ||B|| and sqrt(sum_j ||X - C_j||^2) of
+     (25). A NaN or an infinity anywhere in W, B, C, X, Kp, Ki or xc_i makes H
+     non-finite.
+     A sample with good inputs whose state(k-1) has H > 1 (or NaN) does not run the
+     PI: it commands zero torque, sets STATUS_STATE_RESET and stores the SNPI-RBF
+     state of `initial_state` (Table III's B, C, W, zero changes and input history,
+     the initial gains, the integral cleared, H = 0); a variant's own state is held.
+     The generated C runs the PI only in the branch where the inputs are good and
+     H <= 1, so the reset costs nothing in the normal sample.
 
 Deviations from the printed paper (README, "Model notes"):
   * (28) Delta c_ji is printed without the factor h_j; the gradient of J_j with
@@ -50,7 +63,8 @@ from ..model import Model, params_in  # noqa: F401  (params_in: re-exported for 
 from ..signals import Signal
 from .input_guard import (SPEED_CONTROLLER_INPUTS, SPEED_CONTROLLER_OUTPUTS, STATUS_BITS,
                           STATUS_ADHESION_LIMITED, STATUS_DISABLED, STATUS_INPUT_FAULT,
-                          STATUS_SATURATED, STATUS_TUNING_LOCKED, guard_inputs, status_word)
+                          STATUS_SATURATED, STATUS_STATE_RESET, STATUS_TUNING_LOCKED,
+                          guard_inputs, status_word)
 
 RPM = 2.0 * math.pi / 60.0   # rad/s per rpm
 
@@ -72,6 +86,8 @@ def state_signals(m: int, n: int) -> tuple[Signal, ...]:
         Signal("b_change", (m,), doc="b_j(k-1) - b_j(k-2), inherited (momentum) term of (28)"),
         Signal("c", (m, n), doc="RBF centres c_ji(k-1), node j, input i"),
         Signal("c_change", (m, n), doc="c_ji(k-1) - c_ji(k-2), inherited (momentum) term of (28)"),
+        Signal("health", doc="health index of state(k-1) as it was stored (healthy: <= 1; "
+                             "above, or NaN: the next sample with good inputs resets)"),
     )
 
 
@@ -93,12 +109,59 @@ def param_signals(m: int, n: int) -> tuple[Signal, ...]:
         Signal("adhesion_lever", unit="m", doc="R_w / G of (32)"),
         Signal("omega_limit", unit="rad/s"), Signal("domega_limit", unit="rad/s^2"),
         Signal("fx_max_limit", unit="N"),
+        Signal("health_kp_weight", unit="(N*m*s/rad)^-2", doc="state health index: "
+               "0.01 / kp_max^2, weight of Kp^2 (clamped to kp_max: a share <= 0.01)"),
+        Signal("health_ki_weight", unit="(N*m/rad)^-2", doc="state health index: "
+               "1 / health_ki_max^2, weight of Ki^2"),
+        Signal("health_xi_weight", unit="rad^-2", doc="state health index: "
+               "1 / health_xi_max^2, weight of xc_i^2"),
+        Signal("health_rbf_error_weight", doc="state health index: 1 / health_rbf_error_max^2, "
+               "weight of (y - ym)^2"),
+        Signal("health_width_weight", doc="state health index: 1 / health_width_max^2, "
+               "weight of ||B||^2"),
+        Signal("health_centre_weight", doc="state health index: 1 / health_centre_max^2, "
+               "weight of sum_j ||X - C_j||^2"),
     )
+
+#: the state entries of the SNPI-RBF that the health check covers and its reset restores
+HEALTH_KEYS = ("kp", "ki", "xi", "rbf_x", "w", "w_change", "b", "b_change", "c", "c_change",
+               "health")
+
+
+def _check_health_bounds(ctl) -> None:
+    """Table III's initial network and gains must themselves be healthy, or the state
+    would be reset on every sample (ConfigError naming the bound)."""
+    from ..config import ConfigError
+
+    def norm(values):
+        return math.sqrt(sum(v * v for v in values))
+    centres = [v for row in ctl.rbf_centres for v in row]
+    for key, name, value in (
+            ("health_width_max", "controller.rbf_base_widths (Euclidean norm)",
+             norm(ctl.rbf_base_widths)),
+            ("health_centre_max", "controller.rbf_centres (Euclidean norm)", norm(centres)),
+            ("health_rbf_error_max", "controller.rbf_weights (sum of |w_j|, the largest "
+             "|ym| of the initial network)", sum(abs(v) for v in ctl.rbf_weights)),
+            ("health_ki_max", "controller.ki_initial", ctl.ki_initial)):
+        if not value <= getattr(ctl, key):
+            raise ConfigError(f"controller.{key} = {getattr(ctl, key)!r} is below {name} "
+                              f"= {value:.6g}: the state-health check would reset the "
+                              "SNPI-RBF on every sample")
+
+
+def health_weights(ki_max: float, xi_max: float, rbf_error_max: float, width_max: float,
+                   centre_max: float) -> dict:
+    """The weights of the state health index (`health_index`): 1 / bound^2 each."""
+    return {"health_ki_weight": 1.0 / ki_max ** 2, "health_xi_weight": 1.0 / xi_max ** 2,
+            "health_rbf_error_weight": 1.0 / rbf_error_max ** 2,
+            "health_width_weight": 1.0 / width_max ** 2,
+            "health_centre_weight": 1.0 / centre_max ** 2}
 
 
 def params_from_config(cfg: BenchConfig) -> dict:
     """Controller parameters (SI) from the bench configuration."""
     ctl, dl, b = cfg.controller, cfg.driveline, cfg.bench
+    _check_health_bounds(ctl)
     m, n = ctl.rbf_nodes, ctl.rbf_inputs
     centres = tuple(tuple(ctl.rbf_centres[i][j] for i in range(n)) for j in range(m))
     return {
@@ -116,6 +179,9 @@ def params_from_config(cfg: BenchConfig) -> dict:
         "adhesion_lever": cfg.vehicle.rolling_radius / dl.gear_ratio,
         "omega_limit": ctl.omega_limit, "domega_limit": ctl.domega_limit,
         "fx_max_limit": ctl.fx_max_limit,
+        "health_kp_weight": 0.01 / ctl.kp_max ** 2,
+        **health_weights(ctl.health_ki_max, ctl.health_xi_max, ctl.health_rbf_error_max,
+                         ctl.health_width_max, ctl.health_centre_max),
     }
 
 
@@ -129,6 +195,7 @@ def initial_state(p: dict, ops) -> dict:
         "w": p["w_initial"], "w_change": (zero,) * m,
         "b": p["b_initial"], "b_change": (zero,) * m,
         "c": p["c_initial"], "c_change": ((zero,) * n,) * m,
+        "health": zero,
     }
 
 
@@ -175,6 +242,50 @@ def rbf_identify(s: dict, x: tuple, yout, p: dict, ops):
     return tuple(w_new), tuple(b_new), tuple(c_new), (tuple(dw), tuple(db), tuple(dc)), dydu
 
 
+def health_index(s: dict, x: tuple, yout, updated: dict, p: dict, ops):
+    """The health index H stored with state(k) (the algorithm, point 5):
+
+        H = (Ki / Ki_max)^2 + (xc_i / xi_max)^2 + ((y - ym) / error_max)^2
+            + (||B|| / width_max)^2 + sum_j ||X - C_j||^2 / centre_max^2
+            + 0.01 (Kp / kp_max)^2
+
+    with Ki, xc_i as updated (`updated`) and y - ym, B, C, X of the network the sample
+    learnt from (`s`, input X = `x`, target `yout`), formed exactly as (25) and (26) form
+    them, so the generated code computes them once. The state is healthy when H <= 1:
+    every quantity inside its bound (config `health_*_max`; the weights 1 / bound^2 are
+    the parameters `health_*_weight`), and an ellipsoid, not a box: quantities near
+    their bounds together fail it sooner. A NaN or an infinity in any weight (the
+    Gaussians are >= exp(-50) > 0), width, centre, input, Ki or xc_i makes H NaN or
+    inf, so H <= 1 is false. Kp, which (24) clamps to kp_max itself, has a term of at
+    most 0.01 (weight 0.01 / kp_max^2) that catches a non-finite Kp inherited under the
+    tuning lock. A width needs no lower bound: (28)
+    keeps it at or above rbf_base_width_min by a select that passes no NaN. The
+    momentum changes have no term of their own: a change enters the state only through
+    its element (new = old + change), so a non-finite change makes its element
+    non-finite, judged one sample later; a new W, B, C is judged by the next sample's
+    index, before that sample runs the PI with it only if the previous index passed.
+    One sum and one comparison keep the check within the Cortex-M budget of the step."""
+    ym, dists, widths = None, None, None
+    for j in range(len(s["w"])):                   # as rbf_identify forms them
+        wj, bj, cj = s["w"][j], s["b"][j], s["c"][j]
+        dx = tuple(x[i] - cj[i] for i in range(len(x)))
+        dist = dx[0] * dx[0]
+        for i in range(1, len(x)):
+            dist = dist + dx[i] * dx[i]
+        bj2 = bj * bj
+        h = ops.exp_neg(dist / (ops.const(2.0) * bj2))
+        ym = wj * h if ym is None else ym + wj * h
+        dists = dist if dists is None else dists + dist
+        widths = bj2 if widths is None else widths + bj2
+    err = yout - ym
+    # the sum of each quantity's squared share of its bound
+    return (p["health_centre_weight"] * dists + p["health_width_weight"] * widths
+            + p["health_rbf_error_weight"] * (err * err)
+            + p["health_xi_weight"] * (updated["xi"] * updated["xi"])
+            + p["health_ki_weight"] * (updated["ki"] * updated["ki"])
+            + p["health_kp_weight"] * (updated["kp"] * updated["kp"]))
+
+
 def step(state: dict, inputs: dict, p: dict, ops, signals=INPUTS,
          feedforward=None) -> tuple[dict, dict]:
     """One control sample: (state(k-1), inputs(k)) -> (state(k), outputs(k)).
@@ -191,6 +302,8 @@ def step(state: dict, inputs: dict, p: dict, ops, signals=INPUTS,
     s = state
     valid, enabled, u_in = guard_inputs(inputs, p, ops, signals)
     run = ops.logic_and(valid, enabled)
+    healthy = s["health"] <= ops.const(1.0)            # state(k-1)'s index, point 5
+    active = ops.logic_and(run, healthy)                # the PI runs this sample
 
     y = u_in["omega_meas"]
     u_ff, ff_state = None, {}
@@ -222,28 +335,50 @@ def step(state: dict, inputs: dict, p: dict, ops, signals=INPUTS,
         u_pi = u_pi + u_ff
     u = clamp(u_pi, lo, hi, ops)
 
-    saturated, adhesion_limited = limit_flags(u_pi, lo, hi, lo_adh, hi_adh, p, ops)
-    status = status_word((
-        (ops.logic_and(run, locked), STATUS_TUNING_LOCKED),
-        (ops.logic_and(run, saturated), STATUS_SATURATED),
-        (ops.logic_and(run, adhesion_limited), STATUS_ADHESION_LIMITED),
-        (ops.logic_not(valid), STATUS_INPUT_FAULT),
-        (ops.logic_and(valid, ops.logic_not(enabled)), STATUS_DISABLED),
-    ), ops)
-
-    new_state = ops.where_tree(run, {
+    updated = {
         "kp": kp, "ki": ki, "xi": xi, "rbf_x": (u / p["rbf_torque_scale"], y_n, x[1]),
         "w": w, "w_change": dw, "b": b, "b_change": db, "c": c, "c_change": dc,
-        **ff_state,
-    }, s)
+    }
+    updated["health"] = health_index(s, x, y_n, updated, p, ops)
+    # the next state: updated when the PI runs; else Table III's network, gains and a
+    # cleared integral when the inputs are good but state(k-1) is not; else held
+    restart = initial_state(p, ops)
+    held = {key: ops.where_tree(run, restart[key], s[key]) for key in HEALTH_KEYS}
+    zero = ops.const(0.0)
+    torque = ops.where(active, u, zero)    # zero torque on a fault, disabled or restarted
+    dydu_out = ops.where(active, dydu, zero)
+
+    # status word and outputs
+    saturated, adhesion_limited = limit_flags(u_pi, lo, hi, lo_adh, hi_adh, p, ops)
+    status = status_word((
+        (ops.logic_and(active, locked), STATUS_TUNING_LOCKED),
+        (ops.logic_and(active, saturated), STATUS_SATURATED),
+        (ops.logic_and(active, adhesion_limited), STATUS_ADHESION_LIMITED),
+        (ops.logic_not(valid), STATUS_INPUT_FAULT),
+        (ops.logic_and(valid, ops.logic_not(enabled)), STATUS_DISABLED),
+        (ops.logic_and(run, ops.logic_not(healthy)), STATUS_STATE_RESET),
+    ), ops)
+
+    new_state = ops.where_tree(active, {**updated, **ff_state}, {**held, **{
+        key: s[key] for key in ff_state}})
     outputs = {
-        "torque_cmd": ops.where(run, u, ops.const(0.0)),
-        "kp": new_state["kp"], "ki": new_state["ki"],
-        "dydu": ops.where(run, dydu, ops.const(0.0)),
+        "torque_cmd": torque, "kp": new_state["kp"], "ki": new_state["ki"], "dydu": dydu_out,
         "inertia_torque": inertia_torque, "adhesion_torque": adhesion_torque,
         "status": status,
     }
     return new_state, outputs
+
+
+def health_coverage_params(p: dict) -> list[tuple[str, str, dict]]:
+    """The decision-coverage campaign's parameter set for the state-health reset: with
+    the configured bounds (far above anything the bench reaches) the reset is taken only
+    by a defect, so this set tightens two of them to where the vector set's own learning
+    and integration cross them: the reset is taken, and the runs continue from Table III."""
+    err_max, xi_max = 2.0, 0.02
+    return [("tight state-health bounds",
+             f"health_rbf_error_max = {err_max:g}, health_xi_max = {xi_max:g} rad",
+             dict(p, health_rbf_error_weight=1.0 / err_max ** 2,
+                  health_xi_weight=1.0 / xi_max ** 2))]
 
 
 def _shape(p: dict) -> tuple[int, int]:
@@ -265,7 +400,8 @@ def model_of(name: str, c_prefix: str, doc: str, step_fn, inputs=INPUTS, modules
         traced_modules=(elementary, input_guard, adhesion_limit, sys.modules[__name__])
         + tuple(modules),
         status_bits=STATUS_BITS, status_prefix=input_guard.STATUS_PREFIX,
-        role="speed-controller", title=title)
+        role="speed-controller", title=title,
+        coverage_params=lambda cfg: health_coverage_params(params_from_config(cfg)))
 
 
 MODEL = model_of("snpi-rbf", "dynogen_ctrl",

@@ -263,7 +263,8 @@ def _model():
         algorithm=base.algorithm.rstrip() + "\n\nLoad feedforward (snpi-rbf-ff):\n" + note.rstrip(),
         state_signals=lambda p: base.state_signals(p) + FF_STATE,
         param_signals=lambda p: base.param_signals(p) + FF_PARAMS,
-        params_from_config=params_from_config, initial_state=initial_state)
+        params_from_config=params_from_config, initial_state=initial_state,
+        coverage_params=lambda cfg: snpi_rbf.health_coverage_params(params_from_config(cfg)))
 
 
 MODEL = _model()

@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 #: (pattern in the origin chain, category); the first match wins
 CATEGORIES = (
     (r"elementary\.exp", "exp argument clamp (25)"),
+    (r"health_index|restart\[key\]", "state health: reset to Table III"),
     (r"guard_inputs", "fault path: input range check / sanitising"),
     (r"rbf_identify", "RBF base-width floor (28)"),
     (r"locked = ", "tuning lock |e| > lock_error"),
@@ -46,7 +47,7 @@ CATEGORIES = (
     (r"saturated = ", "status: saturated"),
     (r"adhesion_limited = ", "status: adhesion limited (32)"),
     (r"status_word|status = ", "status word bits"),
-    (r"where_tree\(run|new_state = \{.*ops\.where\(run", "fault/disabled path: run, or hold the state"),
+    (r"where_tree\((run|active)|new_state = \{.*ops\.where\(run", "fault/disabled path: run, or hold the state"),
     (r"outputs = |ops\.where\(run, u, ", "fault/disabled path: outputs zeroed"),
     (r"run = ", "fault/disabled path: run = valid and enabled"),
     (r"enabled = ", "fault/disabled path: enable > 0.5"),
