@@ -111,13 +111,14 @@ class Controller:
     yield_admittance: float = spec("rad/(N*m*s)", 0.0, 1.0)
     yield_share: float = spec("1", 0.0, 0.05)
     yield_speed_floor: float = spec("rad/s", 0.0, 1000.0, lo_open=True)
-    # health of the SNPI-RBF's own state (snpi_rbf.state_healthy): bounds beyond which the
-    # network is reset to Table III's values; finite (an infinite bound would pass an inf)
-    health_ki_max: float = spec("N*m/rad", 0.0, 1e15, lo_open=True)
-    health_xi_max: float = spec("rad", 0.0, 1e15, lo_open=True)
-    health_rbf_error_max: float = spec("1", 0.0, 1e15, lo_open=True)
-    health_width_max: float = spec("1", 0.0, 1e15, lo_open=True)
-    health_centre_max: float = spec("1", 0.0, 1e15, lo_open=True)
+    # health of the SNPI-RBF's own state (snpi_rbf.health_index): the bounds of its terms,
+    # beyond which the network is reset to Table III's values; finite (an infinite bound
+    # would pass an inf) and >= 1e-6 (so the weight 1 / bound^2 is a normal float32)
+    health_ki_max: float = spec("N*m/rad", 1e-6, 1e15)
+    health_xi_max: float = spec("rad", 1e-6, 1e15)
+    health_rbf_error_max: float = spec("1", 1e-6, 1e15)
+    health_width_max: float = spec("1", 1e-6, 1e15)
+    health_centre_max: float = spec("1", 1e-6, 1e15)
 
 
 @dataclass(frozen=True)
