@@ -7,6 +7,7 @@ and in a generated step with a fault put in, and find none in the generated PI s
 from __future__ import annotations
 
 import math
+import re
 import shutil
 from pathlib import Path
 
@@ -24,7 +25,7 @@ DATA = Path(__file__).parent / "data"
 
 def test_frama_c_installed():
     assert shutil.which("frama-c"), "frama-c missing: install frama-c-base (make setup)"
-    assert "Manganese" in eva.version() or eva.version()[:2].isdigit()
+    assert re.match(r"\d+\.\d+", eva.version()), eva.version()      # e.g. "25.0-beta (Manganese)"
 
 
 def test_eva_finds_each_kind_in_faulty_code(tmp_path):
