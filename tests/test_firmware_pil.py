@@ -53,7 +53,7 @@ def test_bit_identical_to_reference(pil_runs, target, precision):
     assert eq["max_ulp"] == 0 and not eq["problems"]
     n = vectors().n_steps
     assert eq["values_compared"] == n * eq["signals_compared"]
-    assert eq["signals_compared"] == 7 + 66          # every output and every state element
+    assert eq["signals_compared"] == 7 + 67          # every output and every state element
     assert report["firmware_metrics"]["steps_run"] == n
     assert report["model"]["name"] == "snpi-rbf" and report["model"]["c_prefix"] == "dynogen_ctrl"
     assert (out / "results.dgr").is_file() and (out / "pil.json").is_file()
@@ -78,7 +78,7 @@ def test_metrics_present(pil_runs, target, precision):
     assert any(r["function"] == f"dynogen_ctrl_step_{precision}" for r in st["per_function"])
     ram = saved["ram"]
     real = 8 if precision == "f64" else 4
-    assert ram["state_bytes"] == 66 * real
+    assert ram["state_bytes"] == 67 * real
     assert ram["instance_bytes"] == ram["state_bytes"] + ram["params_bytes"]
     assert saved["build"]["production_warnings"] == 0
 
