@@ -12,7 +12,7 @@ from nothing else, so `dynogen campaign rerun FILE --case N` is the same run:
   normal the inverse of the normal CDF at u (`statistics.NormalDist`), clipped to
   [low, high] when given; an integer entry is rounded to the nearest integer;
 - the configuration: the base configuration's data, [set] and the case's values written
-  over a copy, written as TOML (`tomltext`) and validated by `dynogen.config.parse_config`.
+  over a copy, written as TOML (`config.tomlwrite`) and validated by `dynogen.config.parse_config`.
 """
 from __future__ import annotations
 
@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from ..config import BenchConfig, ConfigError, parse_config
-from . import tomltext
+from ..config import tomlwrite
 
 #: campaigns up to this many cases have every case's configuration validated before running
 FULL_CHECK_CASES = 1000
@@ -139,7 +139,7 @@ def config_text(c, values) -> str:
     for key, value in values:
         section, name = key.split(".")
         data[section][name]["value"] = value
-    return tomltext.dumps(data)
+    return tomlwrite.dumps(data)
 
 
 def case_config(c, cs: Case) -> BenchConfig:
