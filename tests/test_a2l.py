@@ -271,7 +271,8 @@ def test_output_is_deterministic_and_has_no_a2ltool_banner(image, tmp_path):
         assert r.returncode == 0, r.stdout + r.stderr
     assert first.read_bytes() == second.read_bytes() == a2l.read_bytes()
     assert "/* a2ltool" not in first.read_text()
-    assert re.search(r"(\d+) CHARACTERISTIC/MEASUREMENT objects", r.stdout).group(1) == "50"
+    # 58: the state-health index's six weights, the state `health` and the STATE_RESET bit
+    assert re.search(r"(\d+) CHARACTERISTIC/MEASUREMENT objects", r.stdout).group(1) == "58"
 
 
 def test_a_stale_a2l_is_caught(image, tmp_path):

@@ -35,11 +35,11 @@ MODELS = [m.name for m in registry.speed_controllers() if m.name != registry.DEF
 #: exact sample model with a Kalman correction), the feedforward and the yield, about
 #: 120 operations per step; measured 1114 (M4F f32), 1148 (M7 f32), 1217 (M7 f64)
 #: instructions and 480 B of M7 f64 stack, bounds about 3 % above
-KNOWN_MISSES = {
-    ("snpi-rbf-ff", "cortex-m4f", "f32"): {"instructions_per_step_max": 1150},
-    ("snpi-rbf-ff", "cortex-m7", "f32"): {"instructions_per_step_max": 1180},
-    ("snpi-rbf-ff", "cortex-m7", "f64"): {"instructions_per_step_max": 1250,
-                                          "step_stack_bytes": 496},
+KNOWN_MISSES = {   # with the SNPI-RBF's state-health index (measured 1155 / 1197 / 1267)
+    ("snpi-rbf-ff", "cortex-m4f", "f32"): {"instructions_per_step_max": 1200},
+    ("snpi-rbf-ff", "cortex-m7", "f32"): {"instructions_per_step_max": 1240},
+    ("snpi-rbf-ff", "cortex-m7", "f64"): {"instructions_per_step_max": 1310,
+                                          "step_stack_bytes": 560},   # measured 544
 }
 #: length factor of the vector sets: the closed-loop and random sequences at a third of
 #: their length; every boundary, clamp and bad-value sequence is kept whole
