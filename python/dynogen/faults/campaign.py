@@ -63,25 +63,33 @@ def run_case(prep: Prepared, overrides: dict, t_inject: float, cfg):
     return trace
 
 
+def first_after(word: np.ndarray, bits, k0: int, ts: float) -> float | None:
+    """Seconds from sample k0 to the first sample whose fault word holds one of `bits`
+    (names), or None."""
+    mask = sum(BITS[b] for b in bits)
+    hit = np.nonzero((word[k0:].astype(np.int64) & mask) != 0)[0] if mask else ()
+    return float(hit[0] * ts) if len(hit) else None
+
+
 def measure(trace, fault: catalogue.Fault | None, k0: int, cfg) -> dict:
     """The case's figures (module docstring) from its trace; k0: the injection sample."""
     s, ts = catalogue.SIDE, cfg.controller.sample_time
     word = trace[f"fault_{s}"].astype(np.int64)
     before = int(np.bitwise_or.reduce(word[:k0])) if k0 > 0 else 0
-    expected = 0 if fault is None else sum(BITS[b] for b in fault.expected)
-    hit = np.nonzero((word[k0:] & expected) != 0)[0] if expected else np.array([], int)
-    tripped = np.nonzero((word[k0:] & sum(BITS[b] for b in TRIPS)) != 0)[0]
+    expected = () if fault is None else fault.expected
+    latency = first_after(word, expected, k0, ts)
+    trip_latency = first_after(word, TRIPS, k0, ts)
     safe = np.nonzero(trace[f"safe_{s}"][k0:] > 0.5)[0]
     end = k0 + int(safe[0]) + 1 if safe.size else len(word)
     window = slice(k0, end)
     speed_error = np.abs(trace[f"omega_dyno_{s}"][window] - trace[f"omega_ref_{s}"][window])
     out = {
-        "detected": bool(hit.size) if expected else None,
-        "latency_s": float(hit[0] * ts) if hit.size else None,
+        "detected": latency is not None if expected else None,
+        "latency_s": latency,
         "bits": names_of(int(word[-1])),
         "bits_before_injection": names_of(before),
-        "tripped": bool(tripped.size),
-        "trip_latency_s": float(tripped[0] * ts) if tripped.size else None,
+        "tripped": trip_latency is not None,
+        "trip_latency_s": trip_latency,
         "safe_after_s": float(safe[0] * ts) if safe.size else None,
         "peak_dyno_torque": float(np.max(np.abs(trace[f"T_dyno_{s}"][window]))),
         "peak_speed_error": float(np.max(speed_error)),

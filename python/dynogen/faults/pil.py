@@ -57,12 +57,6 @@ def supervisor_inputs(cfg, fault: catalogue.Fault, controller: str = "snpi-rbf")
     return np.array(rows), trace, k0
 
 
-def _latency(word: np.ndarray, fault: catalogue.Fault, k0: int, ts: float):
-    expected = sum(campaign.BITS[b] for b in fault.expected)
-    hit = np.nonzero((word[k0:].astype(np.int64) & expected) != 0)[0]
-    return float(hit[0] * ts) if hit.size else None
-
-
 def run_subset(cfg, out_dir: Path, controller: str = "snpi-rbf", progress=None,
                faults: tuple[str, ...] = PIL_FAULTS, targets=TARGETS) -> dict:
     """The PIL section of faults.json: per target, equivalence and per case the latency
@@ -76,7 +70,8 @@ def run_subset(cfg, out_dir: Path, controller: str = "snpi-rbf", progress=None,
         rows, trace, k0 = supervisor_inputs(cfg, fault, controller)
         sequences.append((fault.key, len(rows)))
         data.append(rows)
-        loop_latency[fault.key] = _latency(trace[f"fault_{catalogue.SIDE}"], fault, k0, ts)
+        loop_latency[fault.key] = campaign.first_after(trace[f"fault_{catalogue.SIDE}"],
+                                                       fault.expected, k0, ts)
         if progress:
             progress(f"recorded the supervisor's inputs of {fault.key} ({len(rows)} samples)")
     vectors = VectorSet(tuple(s.name for s in supervisor.INPUTS), np.vstack(data), sequences)
@@ -91,7 +86,7 @@ def run_subset(cfg, out_dir: Path, controller: str = "snpi-rbf", progress=None,
         starts = vectors.starts()
         cases = []
         for fault, start, (_label, n) in zip(faults, starts, sequences):
-            lat = _latency(word[start:start + n], fault, k0, ts)
+            lat = campaign.first_after(word[start:start + n], fault.expected, k0, ts)
             cases.append({"fault": fault.key, "latency_s": lat,
                           "loop_latency_s": loop_latency[fault.key],
                           "same_as_loop": lat == loop_latency[fault.key]})
